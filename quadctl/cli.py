@@ -61,6 +61,7 @@ def build_parser() -> argparse.ArgumentParser:
     fly.add_argument("--camera", default="chase", help="video camera: chase (default) or overview")
     fly.add_argument("--fps", type=int, default=30)
     fly.add_argument("--size", default="640x480", help="video WIDTHxHEIGHT (default 640x480)")
+    fly.add_argument("--no-progress", action="store_true", help="no progress bar on stderr while the video renders")
     fly.add_argument("--fault", default=None, help="inject a named fault case (see quadctl list); selects the plant it needs")
     fly.add_argument("--sample", type=int, default=None, metavar="ID",
                      help="fly sample ID of the Monte Carlo sweep with this --seed, --inertia-variation and the options below, alone")  # fmt: skip
@@ -71,6 +72,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_flight_options(cmp)
     cmp.add_argument("--json", action="store_true", help="one JSON object keyed by controller name")
     cmp.add_argument("--processes", type=int, default=None, help="parallel flights (default: all cores)")
+    cmp.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
 
     rep = sub.add_parser("reproduce", help="fly the paper's comparison and write tables (and figures) into --out")
     rep.add_argument("--out", type=Path, default=Path("results/reproduce"))
@@ -300,7 +302,7 @@ def cmd_fly(args: argparse.Namespace) -> int:
     if args.video:
         from quadctl.video import render_video
 
-        written.append(render_video(result, args.video, camera=args.camera, fps=args.fps, width=width, height=height))
+        written.append(render_video(result, args.video, camera=args.camera, fps=args.fps, width=width, height=height, progress=not args.no_progress))
     if args.json:
         print(json.dumps(_metrics_json(result) if sample is None else {**_metrics_json(result), "sample": sample}))
     elif sample is None:
@@ -335,48 +337,45 @@ def _parse_size(text: str) -> tuple[int, int]:
 
 def format_comparison(results: dict) -> str:
     """Table 2 (ESI per state, methods as columns) and Table 3 (IAU/IADU of u2..u4, methods as rows),
-    the paper's layout; * marks the best (smallest) per row of Table 2 and per column of Table 3."""
-    from quadctl.metrics import ESI_STATES
+    the paper's layout, marking the best (smallest) per row of Table 2 and per column of Table 3."""
+    from quadctl.metrics import ESI_STATES, UNITS
     from quadctl.paper_values import DISPLAY_NAMES
+    from quadctl.tables import Column, Table, best
 
     names = list(results)
     metrics = {n: r.metrics() for n, r in results.items()}
-    width = max(12, *(len(DISPLAY_NAMES.get(n, n)) + 2 for n in names))
-    head = "state".ljust(8) + "".join(DISPLAY_NAMES.get(n, n).rjust(width) for n in names)
-    lines = [f"Table 2: ESI (eq. 80; m^2 s for x, y, z, rad^2 s for the angles), scenario {next(iter(results.values())).scenario}", head]
-    for s in ESI_STATES:
-        vals = {n: metrics[n].esi[s] for n in names}
-        finite = {n: v for n, v in vals.items() if v == v}
-        best = min(finite, key=finite.get) if finite else None
-        lines.append(s.ljust(8) + "".join((_sig(vals[n]) + ("*" if n == best else " ")).rjust(width) for n in names))
-    cols = [("IAU", "u2"), ("IAU", "u3"), ("IAU", "u4"), ("IADU", "u2"), ("IADU", "u3"), ("IADU", "u4")]
-    lines += ["", "Table 3: IAU (eq. 81, N m s) and IADU (eq. 81, N m) of the applied torques", "method".ljust(width) + "".join(f"{k} {u}".rjust(12) for k, u in cols)]
-    best = {c: min(names, key=lambda n: getattr(metrics[n], c[0].lower())[c[1]]) for c in cols}
-    for n in names:
-        cells = []
-        for c in cols:
-            v = getattr(metrics[n], c[0].lower())[c[1]]
-            cells.append((_sig(v) + ("*" if best[c] == n else " ")).rjust(12))
-        lines.append(DISPLAY_NAMES.get(n, n).ljust(width) + "".join(cells))
-    lines += ["", "* the smallest of its row (Table 2) or column (Table 3); three significant figures; n/a: not available"]
+
+    def marked(values: list[float]) -> list[object]:
+        finite = [v for v in values if v == v]
+        low = min(finite) if finite else None
+        return [best(v) if v == low else v for v in values]
+
+    scenario = next(iter(results.values())).scenario
+    esi = Table(f"Table 2: ESI (eq. 80), scenario {scenario}", [Column("state", align="left"), Column("unit", align="left"), *(Column(DISPLAY_NAMES.get(n, n)) for n in names)],
+                [[s, UNITS["esi"][s], *marked([metrics[n].esi[s] for n in names])] for s in ESI_STATES],
+                notes=["three significant figures; n/a: not available"], best_means="the smallest of its row")  # fmt: skip
+    cols = [(kind, u) for kind in ("iau", "iadu") for u in ("u2", "u3", "u4")]
+    per_col = [marked([getattr(metrics[n], kind)[u] for n in names]) for kind, u in cols]
+    inputs = Table("Table 3: IAU and IADU (eq. 81) of the applied torques", [Column("method", align="left"), *(Column(f"{k.upper()} {u}", UNITS[k][u]) for k, u in cols)],
+                   [[DISPLAY_NAMES.get(n, n), *(col[i] for col in per_col)] for i, n in enumerate(names)], best_means="the smallest of its column")  # fmt: skip
+    text = esi.text() + "\n\n" + inputs.text()
     bad = [f"{n}: {r.failure['message']}" for n, r in results.items() if not r.ok]
-    if bad:
-        lines += ["", "diverged: " + "; ".join(bad)]
-    return "\n".join(lines)
-
-
-def _sig(v: float) -> str:
-    """Three significant figures, in a form that never hides a small number as 0.0000."""
-    return "n/a" if v != v else f"{v:.3g}"
+    return text + ("\n\ndiverged: " + "; ".join(bad) if bad else "")
 
 
 def cmd_compare(args: argparse.Namespace) -> int:
-    from quadctl.batch import fly_many
+    from quadctl.batch import iter_flights
+    from quadctl.progress import progress_bar
     from quadctl.reproduce import controllers_in_paper_order
 
     names = controllers_in_paper_order()
-    runs = fly_many([dict(controller=n, scenario=args.scenario, **_flight_kwargs(args)) for n in names], processes=args.processes)
-    results = dict(zip(names, runs))
+    jobs = [dict(controller=n, scenario=args.scenario, **_flight_kwargs(args)) for n in names]
+    finished = {}
+    with progress_bar(len(jobs), "compare: flights", unit="flight", show=not args.no_progress) as bar:
+        for i, result in iter_flights(jobs, processes=args.processes):
+            finished[names[i]] = result
+            bar.update(1)
+    results = {n: finished[n] for n in names}  # the paper's order, whatever order they finished in
     if args.json:
         print(json.dumps({n: _metrics_json(r) for n, r in results.items()}))
     else:

@@ -13,6 +13,12 @@ import numpy as np
 
 ESI_STATES = ("x", "y", "z", "phi", "theta", "psi")
 INPUTS = ("u1", "u2", "u3", "u4")
+#: The unit of each index per state or input (thrust u1 in N, torques u2..u4 in N m), for table headers.
+UNITS = {
+    "esi": {"x": "m² s", "y": "m² s", "z": "m² s", "phi": "rad² s", "theta": "rad² s", "psi": "rad² s"},
+    "iau": {"u1": "N s", "u2": "N m s", "u3": "N m s", "u4": "N m s"},
+    "iadu": {"u1": "N", "u2": "N m", "u3": "N m", "u4": "N m"},
+}
 
 
 def window_mask(time: np.ndarray, windows: list[tuple[float, float]]) -> np.ndarray:

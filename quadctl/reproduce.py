@@ -17,6 +17,7 @@ from quadctl.batch import iter_flights
 from quadctl.controllers import controller_names
 from quadctl.metrics import ESI_STATES
 from quadctl.paper_values import DISPLAY_NAMES, PAPER_ORDER, TABLE2_ESI, TABLE3_IADU, TABLE3_IAU
+from quadctl.progress import progress_bar
 from quadctl.result import FlightResult
 
 TIMINGS = {"zoh": {"physics_dt": 0.009}, "fast": {"physics_dt": 0.0009}}
@@ -57,7 +58,7 @@ def run_reproduction(*, scenarios=("1", "2"), timings=("zoh", "fast"), starts=("
                     keys.append((scen, timing, start, ctrl))
                     jobs.append(dict(controller=ctrl, scenario=scen, start=start, seed=seed, **TIMINGS[timing]))
     finished: dict[tuple[str, str, str, str], FlightResult] = {}
-    bar = _bar(len(jobs), "flights", progress)
+    bar = progress_bar(len(jobs), "reproduce: flights", unit="flight", show=progress)
     try:
         for i, result in iter_flights(jobs, processes=processes):
             finished[keys[i]] = result
@@ -68,15 +69,6 @@ def run_reproduction(*, scenarios=("1", "2"), timings=("zoh", "fast"), starts=("
         bar.close()
     results = {key: finished[key] for key in keys}  # job order, whatever order they finished in
     return Reproduction(results, render_tables(results, scenarios, timings, starts, controllers))
-
-
-def _bar(total: int, unit: str, show: bool):
-    """A tqdm progress bar on stderr; silent when ``show`` is false or stderr is not a terminal (logs, pipes)."""
-    import sys
-
-    from tqdm import tqdm
-
-    return tqdm(total=total, unit=unit, desc=f"reproduce: {unit}", disable=not show or not sys.stderr.isatty(), leave=False)
 
 
 def _fmt(v: float | None) -> str:
@@ -209,7 +201,7 @@ def write_reproduction(
     timings = list(dict.fromkeys(k[1] for k in rep.results))
     start = next(iter(rep.results))[2]
     tasks = (len(scenarios) * len(timings) if figures else 0) + len(scenarios) * (2 * bool(recordings) + bool(videos))
-    bar = _bar(tasks, "outputs", progress)
+    bar = progress_bar(tasks, "reproduce: outputs", unit="file", show=progress)
     if figures:
         from quadctl.plots import write_figures
 
@@ -229,7 +221,7 @@ def write_reproduction(
         if videos:
             from quadctl.video import render_video
 
-            render_video(flights[WATCHED], out / f"scenario{scen}_{WATCHED}.mp4", **{**VIDEO_OPTIONS, **(video_options or {})})
+            render_video(flights[WATCHED], out / f"scenario{scen}_{WATCHED}.mp4", progress=progress, **{**VIDEO_OPTIONS, **(video_options or {})})
             bar.update(1)
     bar.close()
     return rep, path

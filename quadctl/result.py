@@ -1,7 +1,8 @@
 """FlightResult: everything a flight produced, with metrics, a DataFrame view and .npz round-trip.
 
 Views of a result sit above it and take it as their argument: :func:`quadctl.recording.record_rerun`,
-:func:`quadctl.video.render_video`, :func:`quadctl.plots.write_figures`."""
+:func:`quadctl.video.render_video`, :func:`quadctl.plots.write_figures`; :meth:`FlightResult.plot` draws
+through :mod:`quadctl.plots`, which reads a flight through its own protocol and never imports this module."""
 
 from __future__ import annotations
 
@@ -163,6 +164,16 @@ class FlightResult:
         return float(hit.mean()) if seen else float("nan")
 
     # --- views and files -------------------------------------------------------------------------
+    def plot(self, kind: str = "position"):
+        """Draw one of the paper's figures of this flight and return its matplotlib ``Figure`` (its
+        axes: ``fig.axes``; save it with ``fig.savefig``), like python-control's responses plot
+        themselves. ``kind``: position (default), attitude, tracking_3d, inputs, saturation,
+        adaptive, disturbances, or any figure registered in :data:`quadctl.plots.FIGURES`. Several
+        flights in one figure: :func:`quadctl.plots.plot` with a dict or a list of results."""
+        from quadctl.plots import plot  # matplotlib only when drawing; plots reads flights through a protocol, not this module
+
+        return plot(self, kind)
+
     def to_pandas(self):
         """One row per control step: time, states, references, commands, applied, disturbances, signals."""
         import pandas as pd

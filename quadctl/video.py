@@ -4,9 +4,14 @@
 takes the stored sample holding at t_k (sample j holds over [time[j], time[j] + dt)), sets the free
 joint's qpos from it (position + quaternion of the ZYX Euler angles), runs ``mj_forward`` and renders.
 The scene also shows the reference path (wide grey line), the path flown so far (thin blue line), the
-current reference point (green dot), and an overlay of time and tracking error (MuJoCo's own font,
-``mjr_overlay``). Cameras: "chase" is the MJCF camera that follows the vehicle; "overview" is a free
-camera aimed at the middle of the reference and flown paths, far enough back to keep both in view.
+current reference point (a green ball, about 2 % of the frame height whatever the camera's distance,
+joined to the vehicle by a thin green line: the position error), a legend of those colours (top
+right), the time and tracking error (top left) and the flight's name (bottom right), each on a dark
+panel measured from MuJoCo's font so it covers its text at every size. Cameras: "chase" follows the
+vehicle from the direction of the MJCF camera of that name, backing off when the reference point is
+far (the climb from the origin) so that both stay in view; "overview" is a free camera aimed at the
+middle of the reference and flown paths, far enough back to keep both in view; any other camera of
+the model renders as the MJCF defines it.
 
 OpenGL backend. ``mujoco`` freezes its choice of ``MUJOCO_GL`` when it is first imported (quadctl
 imports it early), so this module does not depend on that choice: before the first GL context is
@@ -35,6 +40,8 @@ import math
 import os
 import subprocess
 import sys
+from collections.abc import Iterator
+from dataclasses import dataclass
 from pathlib import Path
 
 import mujoco
@@ -51,9 +58,14 @@ _backend: str | None = None
 MAX_FPS = 240
 VIDEO_SUFFIXES = (".mp4", ".mkv", ".mov")
 MAX_PATH_SEGMENTS = 250  # reference / flown path drawn with at most this many line segments each
-REFERENCE_RGBA = (0.75, 0.75, 0.75, 1.0)
-FLOWN_RGBA = (0.1, 0.6, 1.0, 1.0)
-TARGET_RGBA = (0.2, 0.9, 0.2, 1.0)
+# Lines and balls are lit like the floor: these colours come out as mid grey, blue and green on the
+# frame (a lighter grey, 0.75, rendered pure white).
+REFERENCE_RGBA = (0.3, 0.3, 0.3, 1.0)
+FLOWN_RGBA = (0.05, 0.3, 1.0, 1.0)
+TARGET_RGBA = (0.1, 0.85, 0.1, 1.0)
+TARGET_FRACTION = 0.02  # the reference ball's radius, as a fraction of the frame height
+# The legend's text in the colours those lines and the ball show on the frame (text is not lit).
+LEGEND_TEXT = (("reference path", (0.75, 0.75, 0.75)), ("flown path", (0.35, 0.6, 1.0)), ("reference point, error", (0.3, 0.95, 0.3)))
 
 
 def _headless() -> bool:
@@ -131,8 +143,7 @@ class _Offscreen:
         self.con = None
         try:
             self._gl.make_current()
-            scale = mujoco.mjtFontScale.mjFONTSCALE_150 if width >= 480 else mujoco.mjtFontScale.mjFONTSCALE_100
-            self.con = mujoco.MjrContext(model, scale)
+            self.con = mujoco.MjrContext(model, _font_scale(height))
         except Exception:
             self.close()
             raise
@@ -165,12 +176,61 @@ class _Offscreen:
         mujoco.mjv_initGeom(geom, mujoco.mjtGeom.mjGEOM_SPHERE, np.array([radius, 0.0, 0.0]), p, np.eye(3).ravel(), rgba)
         self.scene.ngeom += 1
 
-    def render(self, overlays: list[tuple[int, str, str]]) -> np.ndarray:
+    def eye_distance(self, point: np.ndarray) -> tuple[float, float]:
+        """(distance from the camera of the last :meth:`update` to ``point``, tan of its half vertical fov)."""
+        gl = self.scene.camera[0]
+        return float(np.linalg.norm(np.asarray(gl.pos) - point)), float(gl.frustum_top / gl.frustum_near)
+
+    def render(self, panels: list[Panel]) -> np.ndarray:
         mujoco.mjr_render(self.rect, self.scene, self.con)
-        for gridpos, left, right in overlays:
-            mujoco.mjr_overlay(mujoco.mjtFont.mjFONT_NORMAL, gridpos, self.rect, left, right, self.con)
+        placed: list[tuple[int, int, int, int]] = []
+        for panel in panels:
+            box = self._place(panel, panel.corner, placed)
+            if panel.fallback is not None and any(_overlap(box, other) for other in placed):
+                box = self._place(panel, panel.fallback, placed)
+            placed.append(box)
+            self._draw(panel, box)
         mujoco.mjr_readPixels(self._rgb, None, self.rect, self.con)
         return np.flipud(self._rgb).copy()
+
+    def _text_width(self, text: str) -> int:
+        widths = self.con.charWidth
+        return sum(int(widths[ord(c)]) if ord(c) < len(widths) else int(widths[ord("?")]) for c in text)
+
+    def _layout(self, panel: Panel) -> tuple[int, int, list[int]]:
+        """(width, height, column widths) of a panel, measured from the font's own character widths."""
+        line_h, pad = int(self.con.charHeight), self._pad()
+        cols = max(len(row.cells) for row in panel.rows)
+        col_w = [max((self._text_width(r.cells[i]) for r in panel.rows if i < len(r.cells)), default=0) for i in range(cols)]
+        return sum(col_w) + 2 * pad * (cols - 1) + 2 * pad, line_h * len(panel.rows) + 2 * pad, col_w
+
+    def _pad(self) -> int:
+        return max(2, int(self.con.charHeight) // 4)
+
+    def _place(self, panel: Panel, corner: tuple[str, str], placed: list[tuple[int, int, int, int]]) -> tuple[int, int, int, int]:
+        """(left, bottom, width, height) in ``corner``, stacked beside the panels already in that corner."""
+        w, h, _ = self._layout(panel)
+        left = 0 if corner[1] == "left" else self.width - w
+        same = [b for b in placed if (b[0] == 0) == (corner[1] == "left") and ((b[1] + b[3] == self.height) if corner[0] == "top" else b[1] == 0)]
+        if corner[0] == "top":
+            bottom = min([self.height] + [b[1] for b in same]) - h
+        else:
+            bottom = max([0] + [b[1] + b[3] for b in same])
+        return left, bottom, w, h
+
+    def _draw(self, panel: Panel, box: tuple[int, int, int, int]) -> None:
+        """A dark box sized from the font's character widths, then the text on it (mjr_overlay's box
+        leaves text outside it, or runs off the frame, at some sizes)."""
+        left, bottom, w, h = box
+        line_h, pad = int(self.con.charHeight), self._pad()
+        _, _, col_w = self._layout(panel)
+        mujoco.mjr_rectangle(mujoco.MjrRect(left, bottom, w, h), 0.0, 0.0, 0.0, 0.6)  # also makes it the viewport
+        for k, row in enumerate(panel.rows):
+            y = h - pad - line_h * (k + 1) + line_h // 4  # the text's baseline, a quarter line up
+            x = pad
+            for i, text in enumerate(row.cells):  # mjr_text's coordinates are relative to the viewport: the box
+                mujoco.mjr_text(mujoco.mjtFont.mjFONT_NORMAL, text, self.con, x / w, y / h, *row.rgb)
+                x += col_w[i] + 2 * pad
 
     def close(self) -> None:
         if self.con is not None:
@@ -181,20 +241,85 @@ class _Offscreen:
             self._gl = None
 
 
+def _overlap(a: tuple[int, int, int, int], b: tuple[int, int, int, int]) -> bool:
+    return a[0] < b[0] + b[2] and b[0] < a[0] + a[2] and a[1] < b[1] + b[3] and b[1] < a[1] + a[3]
+
+
+def _font_scale(height: int) -> int:
+    """MuJoCo's font size for a frame (its offscreen fonts come at 100 % and up: smaller asks get 100 %)."""
+    return int(mujoco.mjtFontScale.mjFONTSCALE_100 if height < 640 else mujoco.mjtFontScale.mjFONTSCALE_150)
+
+
+@dataclass(frozen=True)
+class PanelRow:
+    cells: tuple[str, ...]  # columns, left-aligned, measured so they line up
+    rgb: tuple[float, float, float] = (1.0, 1.0, 1.0)
+
+
+@dataclass(frozen=True)
+class Panel:
+    """Text on a dark box in a corner of the frame; panels in the same corner stack."""
+
+    corner: tuple[str, str]  # ("top" | "bottom", "left" | "right")
+    rows: tuple[PanelRow, ...]
+    fallback: tuple[str, str] | None = None  # the corner to use when ``corner`` would cover another panel
+
+
 # --- cameras ----------------------------------------------------------------------------------------------
 OVERVIEW_AZIMUTH, OVERVIEW_ELEVATION = 45.0, -40.0  # deg: from the -x/-y side, looking down, like the MJCF camera
+VEHICLE_MARGIN = 0.4  # m beyond the framed points: the vehicle's size
+
+
+def _free_camera(lookat: np.ndarray, distance: float, azimuth: float, elevation: float) -> mujoco.MjvCamera:
+    cam = mujoco.MjvCamera()
+    cam.type = mujoco.mjtCamera.mjCAMERA_FREE
+    cam.lookat[:] = lookat
+    cam.distance, cam.azimuth, cam.elevation = distance, azimuth, elevation
+    return cam
+
+
+def _framing_distance(model: mujoco.MjModel, radius: float) -> float:
+    """How far a free camera (the model's global fovy) stands to keep a ball of ``radius`` in view."""
+    return radius / math.sin(math.radians(0.5 * float(model.vis.global_.fovy)))
 
 
 def overview_camera(model: mujoco.MjModel, points: np.ndarray) -> mujoco.MjvCamera:
     """A free camera that keeps every point (reference and flown path) in view for the whole video."""
     lo, hi = points.min(axis=0), points.max(axis=0)
-    radius = 0.5 * float(np.linalg.norm(hi - lo)) + 0.4  # + the vehicle's size
-    cam = mujoco.MjvCamera()
-    cam.type = mujoco.mjtCamera.mjCAMERA_FREE
-    cam.lookat[:] = 0.5 * (lo + hi)
-    cam.distance = radius / math.sin(math.radians(0.5 * float(model.vis.global_.fovy)))
-    cam.azimuth, cam.elevation = OVERVIEW_AZIMUTH, OVERVIEW_ELEVATION
-    return cam
+    radius = 0.5 * float(np.linalg.norm(hi - lo)) + VEHICLE_MARGIN
+    return _free_camera(0.5 * (lo + hi), _framing_distance(model, radius), OVERVIEW_AZIMUTH, OVERVIEW_ELEVATION)
+
+
+class ChaseCamera:
+    """Follows the vehicle from the direction of the model's "chase" camera, as close as that camera
+    (the same framing on the free camera's field of view), backing off and aiming between the vehicle
+    and the current reference point when they are far apart, so both stay in view."""
+
+    def __init__(self, model: mujoco.MjModel, name: str = "chase") -> None:
+        cid = model.camera(name).id
+        offset = np.asarray(model.cam_pos[cid], dtype=float)  # from the tracked vehicle, world-aligned (trackcom)
+        self.azimuth = math.degrees(math.atan2(-offset[1], -offset[0]))
+        self.elevation = -math.degrees(math.atan2(offset[2], math.hypot(offset[0], offset[1])))
+        own, free = math.radians(0.5 * float(model.cam_fovy[cid])), math.radians(0.5 * float(model.vis.global_.fovy))
+        self.near = float(np.linalg.norm(offset)) * math.tan(own) / math.tan(free)
+        self.model = model
+        self.cam = _free_camera(np.zeros(3), self.near, self.azimuth, self.elevation)
+
+    def aim(self, vehicle: np.ndarray, target: np.ndarray) -> mujoco.MjvCamera:
+        radius = 0.5 * float(np.linalg.norm(target - vehicle)) + 2 * VEHICLE_MARGIN  # the vehicle whole, not at the edge
+        self.cam.lookat[:] = 0.5 * (vehicle + target)
+        self.cam.distance = max(self.near, _framing_distance(self.model, radius))
+        return self.cam
+
+
+class _StillCamera:
+    """A camera that does not move with the flight (the overview, a model's fixed camera)."""
+
+    def __init__(self, cam: mujoco.MjvCamera) -> None:
+        self.cam = cam
+
+    def aim(self, vehicle: np.ndarray, target: np.ndarray) -> mujoco.MjvCamera:
+        return self.cam
 
 
 def _fixed_camera(model: mujoco.MjModel, name: str) -> mujoco.MjvCamera:
@@ -202,6 +327,20 @@ def _fixed_camera(model: mujoco.MjModel, name: str) -> mujoco.MjvCamera:
     cam.type = mujoco.mjtCamera.mjCAMERA_FIXED
     cam.fixedcamid = model.camera(name).id
     return cam
+
+
+#: Cameras rendered by quadctl's own rule, by model camera name: factory(model, every point of the
+#: reference and flown paths) -> an object whose ``aim(vehicle, target)`` returns the frame's camera.
+#: A model camera not listed renders as its MJCF says.
+CAMERAS = {
+    "chase": lambda model, points: ChaseCamera(model),
+    "overview": lambda model, points: _StillCamera(overview_camera(model, points)),
+}
+
+
+def camera_for(model: mujoco.MjModel, name: str, points: np.ndarray):
+    factory = CAMERAS.get(name)
+    return factory(model, points) if factory is not None else _StillCamera(_fixed_camera(model, name))
 
 
 def check_options(*, camera: str = "chase", fps: int = 30, width: int = 640, height: int = 480, plant: str = "mujoco") -> mujoco.MjModel:
@@ -256,30 +395,75 @@ def render_video(
     crf: float | None = None,
     reflections: bool = False,
     draft: bool = False,
+    progress: bool = False,
 ) -> Path:
-    """Render ``result`` from ``camera`` to ``path``: "chase" (the MJCF camera that follows the vehicle),
-    "overview" (a free camera framing the whole reference and flown path), or any other model camera.
+    """Render ``result`` from ``camera`` to ``path``: "chase" (follows the vehicle and keeps the
+    reference point in view), "overview" (a free camera framing the whole reference and flown path),
+    or any other model camera.
 
     ``fps``, ``width`` and ``height`` are positive integers, width and height even (H.264) and within
     the model's offscreen buffer (models/quadrotor.xml: 1280 x 720). ``start`` and ``duration`` (s) pick
     a part of the flight (default: all of it). ``crf`` is the H.264 quality (ffmpeg's default when
     None); ``reflections`` turns on the floor's reflection, which doubles the rendering time; ``draft``
-    turns off shadows and anti-aliasing (about 3x faster on a software OpenGL such as llvmpipe).
+    turns off shadows and anti-aliasing (about 3x faster on a software OpenGL such as llvmpipe);
+    ``progress`` shows a bar of the frames on stderr (on a terminal only).
     Invalid options raise :class:`ConfigError` naming the parameter, the bound and the value.
     Returns the path.
     """
     import imageio_ffmpeg
     import mediapy
 
-    if not isinstance(result, FlightResult):
-        raise ConfigError(f"result must be a FlightResult, got {type(result).__name__}")
-    model = check_options(camera=camera, fps=fps, width=width, height=height, plant=result.plant)
-    times = frame_times(result, fps=fps, start=start, duration=duration)
+    from quadctl.progress import progress_bar
+
     path = Path(path)
+    frames = render_frames(result, camera=camera, fps=fps, width=width, height=height, start=start, duration=duration, reflections=reflections, draft=draft)
     if path.suffix.lower() not in VIDEO_SUFFIXES:
         raise ConfigError(f"path must end in one of {', '.join(VIDEO_SUFFIXES)} (H.264), got {str(path)!r}")
+    n = len(frame_times(result, fps=fps, start=start, duration=duration))
     path.parent.mkdir(parents=True, exist_ok=True)
+    mediapy.set_ffmpeg(imageio_ffmpeg.get_ffmpeg_exe())
+    with progress_bar(n, f"video {path.name}", unit="frame", show=progress) as bar, mediapy.VideoWriter(path, shape=(height, width), fps=fps, crf=crf) as writer:
+        for image in frames:
+            writer.add_image(image)
+            bar.update(1)
+    return path
 
+
+def render_frame(result: FlightResult, time: float, **options) -> np.ndarray:
+    """The video's frame at ``time`` s, an RGB array (height, width, 3), with the options of
+    :func:`render_video` (camera, width, height, reflections, draft): a still to look at or save."""
+    _check_result(result)
+    end = flight_end(result)
+    frames = render_frames(result, fps=MAX_FPS, start=time, duration=min(1.0 / MAX_FPS, end - time) if time < end else None, **options)
+    try:
+        return next(frames)
+    finally:
+        frames.close()  # frees the GL context now, not when the generator is collected
+
+
+def render_frames(
+    result: FlightResult,
+    *,
+    camera: str = "chase",
+    fps: int = 30,
+    width: int = 640,
+    height: int = 480,
+    start: float = 0.0,
+    duration: float | None = None,
+    reflections: bool = False,
+    draft: bool = False,
+) -> Iterator[np.ndarray]:
+    """The frames of :func:`render_video`, one RGB array (height, width, 3) at each of
+    :func:`frame_times`. Every option is checked before the first frame (a generator's body would
+    run only when iterated)."""
+    _check_result(result)
+    model = check_options(camera=camera, fps=fps, width=width, height=height, plant=result.plant)
+    times = frame_times(result, fps=fps, start=start, duration=duration)
+    return _frames(result, model, times, camera=camera, fps=fps, width=width, height=height, reflections=reflections, draft=draft)
+
+
+def _frames(result: FlightResult, model: mujoco.MjModel, times: np.ndarray, *, camera: str, fps: int, width: int, height: int,
+            reflections: bool, draft: bool) -> Iterator[np.ndarray]:  # fmt: skip
     # Stored sample holding at each frame time.
     idx = np.clip(np.searchsorted(result.time, times, side="right") - 1, 0, len(result) - 1)
     pos = result.states[:, 0:3]
@@ -297,41 +481,48 @@ def render_video(
     ref_rgba = np.array(REFERENCE_RGBA, dtype=np.float32)
     flown_rgba = np.array(FLOWN_RGBA, dtype=np.float32)
     target_rgba = np.array(TARGET_RGBA, dtype=np.float32)
-    title = f"{result.controller}  scenario {result.scenario}"
+    title = Panel(("bottom", "right"), (PanelRow((f"{result.controller}  scenario {result.scenario}",)),))
+    legend = Panel(("top", "right"), tuple(PanelRow((text,), rgb) for text, rgb in LEGEND_TEXT), fallback=("bottom", "left"))
     failure_t = result.failure.get("time") if result.failure else None
 
-    mediapy.set_ffmpeg(imageio_ffmpeg.get_ffmpeg_exe())
-    cam = overview_camera(model, np.vstack([pos, ref])) if camera == "overview" else _fixed_camera(model, camera)
+    view = camera_for(model, camera, np.vstack([pos, ref]))
     if draft:
         model.vis.quality.offsamples = 0  # our own copy of the model, read when the GL context is made
-    renderer = _Offscreen(model, width, height, cam, max_extra=2 * (MAX_PATH_SEGMENTS + 2) + 4)
+    renderer = _Offscreen(model, width, height, view.cam, max_extra=2 * (MAX_PATH_SEGMENTS + 2) + 6)
     renderer.reflections, renderer.shadows = bool(reflections), not draft
     try:
-        with mediapy.VideoWriter(path, shape=(height, width), fps=fps, crf=crf) as writer:
-            for t, j in zip(times, idx):
-                s = result.states[j]
-                data.qpos[qadr : qadr + 3] = s[0:3]
-                data.qpos[qadr + 3 : qadr + 7] = euler_to_quat(float(s[3]), float(s[4]), float(s[5]))
-                data.qvel[:] = 0.0
-                mujoco.mj_forward(model, data)
-                renderer.update(data)
-                for a, b in zip(ref_pts[:-1], ref_pts[1:]):
-                    renderer.add_line(a, b, ref_rgba, 5.0)
-                trail = flown_idx[flown_idx <= j]
-                pts = np.vstack([pos[trail], pos[j]]) if len(trail) else pos[j : j + 1]
-                for a, b in zip(pts[:-1], pts[1:]):
-                    renderer.add_line(a, b, flown_rgba, 2.0)
-                renderer.add_sphere(ref[j], 0.03, target_rgba)
-                e = pos[j] - ref[j]
-                left = "time\n|e_p|\ne_x e_y e_z"
-                right = f"{t:6.2f} s\n{err[j]:.3f} m\n{e[0]:+.3f} {e[1]:+.3f} {e[2]:+.3f} m"
-                overlays = [(int(mujoco.mjtGridPos.mjGRID_TOPLEFT), left, right), (int(mujoco.mjtGridPos.mjGRID_BOTTOMRIGHT), title, "")]
-                if failure_t is not None and t + 1.0 / fps >= failure_t:
-                    overlays.append((int(mujoco.mjtGridPos.mjGRID_BOTTOMLEFT), "DIVERGED", f"t = {failure_t:.3f} s"))
-                writer.add_image(renderer.render(overlays))
+        for t, j in zip(times, idx):
+            s = result.states[j]
+            data.qpos[qadr : qadr + 3] = s[0:3]
+            data.qpos[qadr + 3 : qadr + 7] = euler_to_quat(float(s[3]), float(s[4]), float(s[5]))
+            data.qvel[:] = 0.0
+            mujoco.mj_forward(model, data)
+            renderer.cam = view.aim(pos[j], ref[j])
+            renderer.update(data)
+            for a, b in zip(ref_pts[:-1], ref_pts[1:]):
+                renderer.add_line(a, b, ref_rgba, 5.0)
+            trail = flown_idx[flown_idx <= j]
+            pts = np.vstack([pos[trail], pos[j]]) if len(trail) else pos[j : j + 1]
+            for a, b in zip(pts[:-1], pts[1:]):
+                renderer.add_line(a, b, flown_rgba, 2.0)
+            distance, tan_half = renderer.eye_distance(ref[j])
+            renderer.add_sphere(ref[j], TARGET_FRACTION * 2.0 * distance * tan_half, target_rgba)
+            renderer.add_line(pos[j], ref[j], target_rgba, 1.5)
+            e = pos[j] - ref[j]
+            status = Panel(("top", "left"), (PanelRow(("time", f"{t:6.2f} s")), PanelRow(("|e_p|", f"{err[j]:.3f} m")),
+                                              PanelRow(("e_x e_y e_z", f"{e[0]:+.3f} {e[1]:+.3f} {e[2]:+.3f} m"))))  # fmt: skip
+            panels = [status, title]
+            if failure_t is not None and t + 1.0 / fps >= failure_t:
+                panels.append(Panel(("bottom", "left"), (PanelRow(("DIVERGED", f"t = {failure_t:.3f} s"), (1.0, 0.3, 0.3)),)))
+            panels.append(legend)  # last: beside the others where it fits, else above the bottom-left ones
+            yield renderer.render(panels)
     finally:
         renderer.close()
-    return path
+
+
+def _check_result(result: object) -> None:
+    if not isinstance(result, FlightResult):  # a path or an array would fail deep inside MuJoCo
+        raise ConfigError(f"result must be a FlightResult, got {type(result).__name__}")
 
 
 def _check_int(name: str, value: object, low: int, high: int, *, even: bool = False) -> int:
@@ -343,4 +534,4 @@ def _check_int(name: str, value: object, low: int, high: int, *, even: bool = Fa
     return int(value)
 
 
-__all__ = ["render_video", "frame_times", "flight_end", "gl_backend"]
+__all__ = ["render_video", "render_frame", "render_frames", "frame_times", "flight_end", "gl_backend", "CAMERAS"]

@@ -23,17 +23,21 @@ plot_saturation(result)     saturation errors delta and compensation delta^    F
 plot_adaptive(result)       adaptive estimates L^                              Fig. 7c, 7d
 plot_disturbances(result)   observed d^ against the true disturbances          Fig. 4b / 8b
 write_figures(rs, out_dir)  every figure that applies, as PNG files
+plot(rs, kind)              the figure of that name (FIGURES), as result.plot
 ==========================  =================================================  ===============
+
+The figures read a flight through the :class:`Flight` protocol, never through ``quadctl.result``, so
+``FlightResult.plot(kind)`` can draw itself with them without an import circle.
 """
 
 from __future__ import annotations
 
-from quadctl.plots.entries import Results  # noqa: F401 - the argument type, importable as before
+from quadctl.plots.entries import Flight, Results  # noqa: F401 - the argument types
 from quadctl.plots.estimators import plot_adaptive, plot_disturbances, plot_saturation
 from quadctl.plots.inputs import plot_input_comparison, plot_inputs
 from quadctl.plots.style import DPI, FIGSIZE, PROPOSED
 from quadctl.plots.tracking import plot_attitude, plot_position, plot_tracking_3d
-from quadctl.plots.write import write_figures
+from quadctl.plots.write import FIGURES, FigureKind, plot, write_figures
 
 __all__ = [
     "FIGSIZE",
@@ -48,4 +52,8 @@ __all__ = [
     "plot_adaptive",
     "plot_disturbances",
     "write_figures",
+    "plot",
+    "FIGURES",
+    "FigureKind",
+    "Flight",
 ]

@@ -4,21 +4,60 @@ from __future__ import annotations
 
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
-from typing import Any, Union
+from typing import Any, Protocol, Union, runtime_checkable
 
 import numpy as np
 
 from quadctl.errors import ConfigError
 from quadctl.plots.style import FALLBACK_COLORS, PROPOSED, STYLES
-from quadctl.result import FlightResult
 
-Results = Union[FlightResult, Mapping[str, FlightResult], Iterable[FlightResult]]
+
+@runtime_checkable
+class Flight(Protocol):
+    """What the figures read of a flight: :class:`quadctl.result.FlightResult` is one (the figures
+    depend on this, not on the result module, which draws itself through them: ``result.plot()``).
+    Arrays are sampled at the control step, one row per sample."""
+
+    controller: str
+    scenario: str
+    dt: float
+    time: np.ndarray
+    applied: np.ndarray
+    commands: np.ndarray
+    disturbances: np.ndarray
+    failure: dict[str, Any] | None
+    info: dict[str, Any]
+
+    def __len__(self) -> int: ...
+
+    @property
+    def ok(self) -> bool: ...
+
+    @property
+    def position(self) -> np.ndarray: ...
+
+    @property
+    def euler(self) -> np.ndarray: ...
+
+    @property
+    def reference_position(self) -> np.ndarray: ...
+
+    def reference(self, name: str) -> np.ndarray: ...
+
+    def has_role(self, role: str) -> bool: ...
+
+    def signal_for(self, role: str, axis: str, index: int | None = None) -> np.ndarray | None: ...
+
+    def actuator_limits(self) -> Any: ...
+
+
+Results = Union[Flight, Mapping[str, Flight], Iterable[Flight]]
 
 
 @dataclass
 class Entry:
     key: str  # the caller's label (dict key) or the controller name
-    result: FlightResult
+    result: Flight
     color: str
     proposed: bool
     order: int  # position in the caller's collection
@@ -52,7 +91,7 @@ class Entry:
 
 def to_entries(results: Results) -> list[Entry]:
     """Normalise the argument into entries in drawing order: the baselines first, the proposed last."""
-    if isinstance(results, FlightResult):
+    if isinstance(results, Flight):
         pairs = [(results.controller, results)]
     elif isinstance(results, Mapping):
         pairs = [(str(k), v) for k, v in results.items()]
@@ -60,7 +99,7 @@ def to_entries(results: Results) -> list[Entry]:
         try:
             items = list(results)
         except TypeError:
-            raise ConfigError(f"expected a FlightResult, a dict of them or a list of them, got {type(results).__name__}") from None
+            raise ConfigError(f"expected a flight (a FlightResult), a dict of them or a list of them, got {type(results).__name__}") from None
         pairs, seen = [], {}
         for r in items:
             n = seen[r.controller] = seen.get(r.controller, 0) + 1
@@ -68,8 +107,8 @@ def to_entries(results: Results) -> list[Entry]:
     if not pairs:
         raise ConfigError("no flight results to plot")
     for key, r in pairs:
-        if not isinstance(r, FlightResult):
-            raise ConfigError(f"{key!r} is a {type(r).__name__}, not a FlightResult")
+        if not isinstance(r, Flight):
+            raise ConfigError(f"{key!r} is a {type(r).__name__}, not a flight (a FlightResult)")
 
     used: set[str] = set()
     fallback = iter(FALLBACK_COLORS * 4)
@@ -106,7 +145,7 @@ def longest(entries: list[Entry]) -> Entry:
     return max(entries, key=lambda e: (len(e.result), e.proposed))
 
 
-def optional_signal(r: FlightResult, role: str, axis: str, index: int | None = None) -> np.ndarray | None:
+def optional_signal(r: Flight, role: str, axis: str, index: int | None = None) -> np.ndarray | None:
     """The controller's signal of that role and axis, or None for a controller that declares none (a PID
     has no disturbance estimate)."""
     return r.signal_for(role, axis, index)

@@ -8,7 +8,6 @@ from matplotlib.figure import Figure
 from quadctl.plots.entries import Results, longest, optional_signal, pick_entry, to_entries
 from quadctl.plots.layout import figure, figure_legend, figure_title, mark_end, note, set_ylim, time_axes
 from quadctl.plots.style import INPUT_LABELS, LIMIT
-from quadctl.result import FlightResult
 
 
 def plot_inputs(result: Results) -> Figure:

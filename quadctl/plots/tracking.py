@@ -9,10 +9,9 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from quadctl.frames import wrap_angle
-from quadctl.plots.entries import Entry, Results, longest, optional_signal, to_entries
+from quadctl.plots.entries import Entry, Flight, Results, longest, optional_signal, to_entries
 from quadctl.plots.layout import figure, figure_legend, figure_title, mark_end, set_ylim, settle_time, time_axes
 from quadctl.plots.style import ATT_AXES, POS_AXES, REFERENCE, TEX
-from quadctl.result import FlightResult
 
 
 # --- Fig. 4a / 8a ---------------------------------------------------------------------------------
@@ -126,14 +125,14 @@ def plot_position(results: Results) -> Figure:
     return _tracking_grid(entries, rows, "position tracking")
 
 
-def _desired_angle(r: FlightResult, i: int) -> np.ndarray | None:
+def _desired_angle(r: Flight, i: int) -> np.ndarray | None:
     """phi_d, theta_d of eq. (8) (controller signals) or psi_d (reference); None if not recorded."""
     if i == 2:
         return r.reference("psi")
     return optional_signal(r, "desired_attitude", ("phi", "theta")[i])
 
 
-def _angle_error(r: FlightResult, i: int) -> np.ndarray | None:
+def _angle_error(r: Flight, i: int) -> np.ndarray | None:
     d = _desired_angle(r, i)
     if d is None:
         return None
