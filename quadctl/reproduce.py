@@ -15,10 +15,11 @@ from pathlib import Path
 
 from quadctl.batch import iter_flights
 from quadctl.controllers import controller_names
-from quadctl.metrics import ESI_STATES
+from quadctl.metrics import ESI_STATES, UNITS
 from quadctl.paper_values import DISPLAY_NAMES, PAPER_ORDER, TABLE2_ESI, TABLE3_IADU, TABLE3_IAU
 from quadctl.progress import progress_bar
 from quadctl.result import FlightResult
+from quadctl.tables import Column, Table, best, number
 
 TIMINGS = {"zoh": {"physics_dt": 0.009}, "fast": {"physics_dt": 0.0009}}
 TORQUES = ("u2", "u3", "u4")
@@ -71,49 +72,39 @@ def run_reproduction(*, scenarios=("1", "2"), timings=("zoh", "fast"), starts=("
     return Reproduction(results, render_tables(results, scenarios, timings, starts, controllers))
 
 
-def _fmt(v: float | None) -> str:
-    if v is None:
-        return "—"
-    if not math.isfinite(v):
-        return "nan"
-    if v != 0.0 and abs(v) < 1e-3:
-        return f"{v:.1e}"  # ESI of psi is ~1e-5: four decimals would print 0.0000
-    return f"{v:.4f}" if abs(v) < 100 else f"{v:.1f}"
-
-
 def _ranking(values: dict[str, float]) -> list[str]:
     return [k for k, _ in sorted(values.items(), key=lambda kv: kv[1])]
 
 
-def _table(title: str, rows: list[str], controllers: list[str], ours: dict[str, dict[str, float]], paper: dict[str, dict[str, float]]) -> list[str]:
-    """Rows x controllers, each cell "ours (paper)", our best per row in bold, then the two rankings."""
-    head = "| " + " | ".join(["row"] + [DISPLAY_NAMES.get(c, c) for c in controllers] + ["best: ours / paper", "ranking ours (the paper's methods)", "ranking paper", "same winner"]) + " |"
-    lines = [f"#### {title}", "", head, "|" + "---|" * (len(controllers) + 5)]
+def _table(title: str, rows: list[str], units: dict[str, str], controllers: list[str], ours: dict[str, dict[str, float]], paper: dict[str, dict[str, float]]) -> list[str]:
+    """Rows x controllers, each cell "ours (paper)", our best per row marked, then the two rankings."""
+    head = [Column("row", align="left"), Column("unit", align="left"), *(Column(DISPLAY_NAMES.get(c, c)) for c in controllers),
+            Column("best: ours / paper", align="left"), Column("ranking ours (the paper's methods)", align="left"),
+            Column("ranking paper", align="left"), Column("same winner", align="left")]  # fmt: skip
+    table = Table(title, head, best_means="our smallest of the row", notes=["Each cell: ours (paper), three significant figures; —: the paper gives none."])
     for row in rows:
         mine = {c: ours[c][row] for c in controllers if c in ours}
         theirs = {c: paper[c][row] for c in controllers if c in paper and row in paper[c]}
-        best = min(mine, key=mine.get) if mine else None
+        best_c = min(mine, key=mine.get) if mine else None
         cells = []
         for c in controllers:
-            cell = f"{_fmt(mine.get(c))} ({_fmt(theirs.get(c))})"
-            cells.append(f"**{cell}**" if c == best else cell)
+            cell = f"{number(mine.get(c))} ({number(theirs.get(c))})"
+            cells.append(best(cell) if c == best_c else cell)
         paper_best = min(theirs, key=theirs.get) if theirs else None
         common = [c for c in _ranking(mine) if c in theirs]
         rank_ours = " < ".join(DISPLAY_NAMES.get(c, c) for c in common)
         rank_paper = " < ".join(DISPLAY_NAMES.get(c, c) for c in _ranking(theirs))
         paper_best_in_common = min(common, key=lambda c: mine[c]) if common else None
         same = "yes" if paper_best_in_common == paper_best else "no"
-        lines.append(
-            "| " + " | ".join([row, *cells, f"{DISPLAY_NAMES.get(best, best)} / {DISPLAY_NAMES.get(paper_best, paper_best)}", rank_ours, rank_paper, same]) + " |"
-        )
-    return lines + [""]
+        table.rows.append([row, units[row], *cells, f"{DISPLAY_NAMES.get(best_c, best_c)} / {DISPLAY_NAMES.get(paper_best, paper_best)}", rank_ours, rank_paper, same])
+    return [table.markdown()]
 
 
 def render_tables(results, scenarios, timings, starts, controllers) -> str:
     out = [
         "# quadctl reproduction of Wei & Jiang (2023), Tables 2 and 3",
         "",
-        "Each cell is **ours (paper)**; our best per row in bold. ESI (eq. (80)) over each stage minus its first 2 s",
+        "Each cell is ours (paper); our best per row in bold. ESI (eq. (80)) over each stage minus its first 2 s",
         "(Remark 6); IAU/IADU (eq. (81)) of the applied torques over the whole flight. MuJoCo plant, 30% inertia",
         "variation (seed 0), start at rest at the origin unless stated. Timings: `zoh` = controller every 0.009 s,",
         "command held; `fast` = controller and physics every 0.0009 s (see docs/paper-notes.md).",
@@ -129,17 +120,18 @@ def render_tables(results, scenarios, timings, starts, controllers) -> str:
             if status:
                 out += [f"Diverged flights: {status}", ""]
             esi = {c: m.esi for c, m in metrics.items()}
-            out += _table("Table 2: ESI", list(ESI_STATES), controllers, esi, TABLE2_ESI[scen])
+            out += _table("Table 2: ESI", list(ESI_STATES), UNITS["esi"], controllers, esi, TABLE2_ESI[scen])
             iau = {c: m.iau for c, m in metrics.items()}
             iadu = {c: m.iadu for c, m in metrics.items()}
-            out += _table("Table 3: IAU", list(TORQUES), controllers, iau, TABLE3_IAU[scen])
-            out += _table("Table 3: IADU", list(TORQUES), controllers, iadu, TABLE3_IADU[scen])
+            out += _table("Table 3: IAU", list(TORQUES), UNITS["iau"], controllers, iau, TABLE3_IAU[scen])
+            out += _table("Table 3: IADU", list(TORQUES), UNITS["iadu"], controllers, iadu, TABLE3_IADU[scen])
     out += ["## NDOB-AFNTSM against the paper, every start and timing", ""]
-    out += ["| scenario | timing | start | " + " | ".join(f"ESI {s}" for s in ESI_STATES) + " | " + " | ".join(f"IAU {u}" for u in TORQUES) + " | " + " | ".join(f"IADU {u}" for u in TORQUES) + " |"]
-    out += ["|" + "---|" * (3 + len(ESI_STATES) + 2 * len(TORQUES))]
+    columns = [Column("scenario", align="left"), Column("timing", align="left"), Column("start", align="left")]
+    columns += [Column(f"ESI {s}", UNITS["esi"][s]) for s in ESI_STATES] + [Column(f"{k.upper()} {u}", UNITS[k][u]) for k in ("iau", "iadu") for u in TORQUES]
+    ndob = Table("", columns, notes=["(×r) is ours / paper."])
     for scen in scenarios:
         paper_row = [TABLE2_ESI[scen]["ndob-afntsm"][s] for s in ESI_STATES] + [TABLE3_IAU[scen]["ndob-afntsm"][u] for u in TORQUES] + [TABLE3_IADU[scen]["ndob-afntsm"][u] for u in TORQUES]
-        out.append(f"| {scen} | paper | — | " + " | ".join(_fmt(v) for v in paper_row) + " |")
+        ndob.rows.append([scen, "paper", "—", *paper_row])
         for timing in timings:
             for start in starts:
                 r = results.get((scen, timing, start, "ndob-afntsm"))
@@ -148,9 +140,8 @@ def render_tables(results, scenarios, timings, starts, controllers) -> str:
                 m = r.metrics()
                 row = [m.esi[s] for s in ESI_STATES] + [m.iau[u] for u in TORQUES] + [m.iadu[u] for u in TORQUES]
                 ratio = [a / b if b else math.nan for a, b in zip(row, paper_row)]
-                out.append(f"| {scen} | {timing} | {start} | " + " | ".join(f"{_fmt(v)} (×{q:.2g})" for v, q in zip(row, ratio)) + " |")
-    out.append("")
-    out.append("(×r) is ours / paper.")
+                ndob.rows.append([scen, timing, start, *(f"{number(v)} (×{q:.2g})" for v, q in zip(row, ratio))])
+    out.append(ndob.markdown())
     return "\n".join(out) + "\n"
 
 

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 import subprocess
 import sys
 
@@ -269,7 +270,7 @@ def test_summary_statistics(serial_table):
             assert r.ci_low < r["mean"] < r.ci_high
     b = summarize(serial_table, ci="bootstrap", n_boot=500)
     assert b.equals(summarize(serial_table, ci="bootstrap", n_boot=500))  # seeded
-    assert "| esi_x |" in mc.summary_markdown(s)
+    assert re.search(r"\| ESI x +\| m² s +\|", mc.summary_markdown(s))  # titled, with its unit
 
 
 def test_plots_are_written(serial_table, tmp_path):
@@ -297,7 +298,7 @@ def test_quadctl_montecarlo_writes_tables_and_prints_the_summary(tmp_path, capsy
             "--disturbance-shift", "0:2pi", "--start-offset", "0.1", "--scheduler", "serial", "--out", str(tmp_path), "--no-progress", "--no-plots"]  # fmt: skip
     assert main(args) == 0
     out = capsys.readouterr().out
-    assert "| ndob-afntsm | 2 / 2 | 0.0 % |" in out and "2 flights in" in out
+    assert re.search(r"^ndob-afntsm +2 / 2 +0\.0 ", out, re.M) and "[m² s]" in out and "2 flights in" in out
     df = pd.read_parquet(tmp_path / "results.parquet")
     assert len(df) == 2 and df.disturbance_scale.between(0.5, 1.5).all() and (df.seed == 5).all()
     assert (tmp_path / "summary.md").is_file() and (tmp_path / "summary.csv").is_file() and (tmp_path / "results.csv").is_file()

@@ -217,14 +217,14 @@ def montecarlo_main(args: argparse.Namespace) -> int:
 
 
 def _report(df, out: Path, wall: float, *, ci: str, plots: bool) -> int:
-    from quadctl.montecarlo.stats import plot_montecarlo, summarize, summary_markdown
+    from quadctl.montecarlo.stats import plot_montecarlo, summarize, summary_markdown, summary_table
 
     summary = summarize(df, ci=ci)
     summary.to_csv(out / "summary.csv", index=False)
     (out / "summary.md").write_text(summary_markdown(summary))
     if plots:
         plot_montecarlo(df, out / "plots")
-    print(summary_markdown(summary, metrics=PRINTED_METRICS, layout="wide"))
+    print(summary_table(summary, metrics=PRINTED_METRICS, layout="wide").text())
     counts = ", ".join(f"{k} {v}" for k, v in sorted(df["status"].value_counts().items()))
     print(f"{len(df)} flights in {wall:.1f} s ({counts}); mean ± 95 % CI half-width over the ok flights; "
           f"every metric with medians and std in {out / 'summary.md'}, one row per flight in {out / 'results.parquet'}")  # fmt: skip

@@ -80,44 +80,69 @@ def _interval(x: np.ndarray, ci: str, confidence: float, n_boot: int, boot_seed:
 
 
 def summary_markdown(summary, *, metrics: Sequence[str] | None = None, digits: int = 4, layout: str = "long") -> str:
-    """A GitHub markdown table of :func:`summarize` (optionally only ``metrics``). ``layout="long"``:
-    one row per (controller, metric) with every statistic; ``"wide"``: one row per controller, one
-    column per metric holding "mean ± CI half-width" (the t or bootstrap interval, symmetrised)."""
+    """:func:`summary_table` as a GitHub markdown table (summary.md)."""
+    return summary_table(summary, metrics=metrics, digits=digits, layout=layout).markdown(heading="")
+
+
+def summary_table(summary, *, metrics: Sequence[str] | None = None, digits: int = 4, layout: str = "long"):
+    """A :class:`quadctl.tables.Table` of :func:`summarize` (optionally only ``metrics``), its
+    ``.text()`` for the terminal, ``.markdown()`` for files. ``layout="long"``: one row per
+    (controller, metric) with every statistic; ``"wide"``: one row per controller, one column per
+    metric holding "mean ± CI half-width" (the t or bootstrap interval, symmetrised)."""
+    from quadctl.tables import Column, Table, number
+
     require(layout in ("long", "wide"), "layout", '"long" or "wide"', layout)
     s = summary if metrics is None else summary[summary["metric"].isin(list(metrics))]
     if layout == "wide":
-        return _wide_markdown(s, digits)
-    head = ["controller", "metric", "ok / flights", "failure rate", "mean", "median", "std", "95% CI of the mean"]
-    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
-    g = f"{{:.{digits}g}}"
+        return _wide_table(s, digits)
+    head = [Column("controller", align="left"), Column("metric", align="left"), Column("unit", align="left"), Column("ok / flights"),
+            Column("failure rate", "%"), Column("mean"), Column("median"), Column("std"), Column("95% CI of the mean")]  # fmt: skip
+    def g(v: float) -> str:
+        return number(v, digits)
+
+    rows = []
     for r in s.itertuples(index=False):
-        cells = [
-            r.controller, r.metric, f"{r.n_ok} / {r.n_flights}", f"{100 * r.failure_rate:.1f} %",
-            g.format(r.mean), g.format(r.median), g.format(r.std), f"[{g.format(r.ci_low)}, {g.format(r.ci_high)}]",
-        ]  # fmt: skip
-        lines.append("| " + " | ".join(str(c) for c in cells) + " |")
-    return "\n".join(lines) + "\n"
+        title, unit = metric_title_unit(r.metric)
+        rows.append([
+            r.controller, title, unit, f"{r.n_ok} / {r.n_flights}", f"{100 * r.failure_rate:.1f}",
+            g(r.mean), g(r.median), g(r.std), f"[{g(r.ci_low)}, {g(r.ci_high)}]",
+        ])  # fmt: skip
+    return Table("", head, rows, notes=["Over the ok flights; failure rate: (diverged + error) / flights."])
 
 
-def _wide_markdown(s, digits: int) -> str:
+def _wide_table(s, digits: int):
+    from quadctl.tables import Column, Table, number
+
     metrics = list(dict.fromkeys(s["metric"]))
-    head = ["controller", "ok / flights", "failure rate", *metrics]
-    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
-    g = f"{{:.{digits - 1}g}}"
+    head = [Column("controller", align="left"), Column("ok / flights"), Column("failure rate", "%"), *(Column(*metric_title_unit(m)) for m in metrics)]
+    def g(v: float) -> str:
+        return number(v, digits - 1)
+
+    rows = []
     for controller, group in s.groupby("controller", sort=True):
         first = group.iloc[0]
-        cells = [controller, f"{first.n_ok} / {first.n_flights}", f"{100 * first.failure_rate:.1f} %"]
+        cells = [controller, f"{first.n_ok} / {first.n_flights}", f"{100 * first.failure_rate:.1f}"]
         by_metric = group.set_index("metric")
         for m in metrics:
             r = by_metric.loc[m]
             half = (r.ci_high - r.ci_low) / 2.0
-            cells.append(g.format(r["mean"]) + (f" ± {g.format(half)}" if math.isfinite(half) else ""))  # no interval for n < 2
-        lines.append("| " + " | ".join(str(c) for c in cells) + " |")
-    return "\n".join(lines) + "\n"
+            cells.append(g(r["mean"]) + (f" ± {g(half)}" if math.isfinite(half) else ""))  # no interval for n < 2
+        rows.append(cells)
+    return Table("", head, rows)
 
 
 _AXIS_NAMES = {"phi": "φ", "theta": "θ", "psi": "ψ"}
 _UNITS = {"esi_pos": "m² s", "esi_att": "rad² s", "iau_u1": "N s", "iau": "N m s", "iadu_u1": "N", "iadu": "N m"}
+
+
+def metric_title_unit(metric: str) -> tuple[str, str]:
+    """A metric column as a table header and its unit: "esi_x" -> ("ESI x", "m² s")."""
+    from quadctl.metrics import UNITS
+
+    kind, _, axis = metric.partition("_")
+    if axis in UNITS.get(kind, {}):
+        return f"{kind.upper()} {_AXIS_NAMES.get(axis, axis)}", UNITS[kind][axis]
+    return {"max_position_error": ("max position error", "m"), "saturated_fraction": ("saturated fraction", ""), "wall_s": ("wall time", "s")}.get(metric, (metric, ""))
 
 
 def metric_label(metric: str) -> str:
