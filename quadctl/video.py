@@ -6,8 +6,9 @@ joint's qpos from it (position + quaternion of the ZYX Euler angles), runs ``mj_
 The scene also shows the reference path (wide grey line), the path flown so far (thin blue line), the
 current reference point (a green ball, about 2 % of the frame height whatever the camera's distance,
 joined to the vehicle by a thin green line: the position error), a legend of those colours (top
-right), the time and tracking error (top left) and the flight's name (bottom right), each on a dark
-panel measured from MuJoCo's font so it covers its text at every size. Cameras: "chase" follows the
+right, or under the time on a frame too narrow for both), the time and tracking error (top left) and
+the flight's name (bottom right), each on a dark panel measured from MuJoCo's font so it covers its
+text at every size (``mjr_overlay``'s own box did not, and ran off frames narrower than 640 px). Cameras: "chase" follows the
 vehicle from the direction of the MJCF camera of that name, backing off when the reference point is
 far (the climb from the origin) so that both stay in view; "overview" is a free camera aimed at the
 middle of the reference and flown paths, far enough back to keep both in view; any other camera of
@@ -183,15 +184,23 @@ class _Offscreen:
 
     def render(self, panels: list[Panel]) -> np.ndarray:
         mujoco.mjr_render(self.rect, self.scene, self.con)
-        placed: list[tuple[int, int, int, int]] = []
-        for panel in panels:
-            box = self._place(panel, panel.corner, placed)
-            if panel.fallback is not None and any(_overlap(box, other) for other in placed):
-                box = self._place(panel, panel.fallback, placed)
-            placed.append(box)
+        for panel, box in zip(panels, self.layout(panels)):
             self._draw(panel, box)
         mujoco.mjr_readPixels(self._rgb, None, self.rect, self.con)
         return np.flipud(self._rgb).copy()
+
+    def layout(self, panels: list[Panel]) -> list[tuple[int, int, int, int]]:
+        """Each panel's box (left, bottom, width, height) in pixels, in order: in its corner, stacked
+        beside the earlier ones there, or in its fallback corner if it would cover an earlier one."""
+        placed: list[tuple[tuple[str, str], tuple[int, int, int, int]]] = []
+        for panel in panels:
+            corner = panel.corner
+            box = self._place(panel, corner, [b for c, b in placed if c == corner])
+            if panel.fallback is not None and any(_overlap(box, other) for _, other in placed):
+                corner = panel.fallback
+                box = self._place(panel, corner, [b for c, b in placed if c == corner])
+            placed.append((corner, box))
+        return [box for _, box in placed]
 
     def _text_width(self, text: str) -> int:
         widths = self.con.charWidth
@@ -207,11 +216,11 @@ class _Offscreen:
     def _pad(self) -> int:
         return max(2, int(self.con.charHeight) // 4)
 
-    def _place(self, panel: Panel, corner: tuple[str, str], placed: list[tuple[int, int, int, int]]) -> tuple[int, int, int, int]:
-        """(left, bottom, width, height) in ``corner``, stacked beside the panels already in that corner."""
+    def _place(self, panel: Panel, corner: tuple[str, str], same: list[tuple[int, int, int, int]]) -> tuple[int, int, int, int]:
+        """(left, bottom, width, height) in ``corner``, below (top) or above (bottom) the boxes ``same``
+        already there."""
         w, h, _ = self._layout(panel)
         left = 0 if corner[1] == "left" else self.width - w
-        same = [b for b in placed if (b[0] == 0) == (corner[1] == "left") and ((b[1] + b[3] == self.height) if corner[0] == "top" else b[1] == 0)]
         if corner[0] == "top":
             bottom = min([self.height] + [b[1] for b in same]) - h
         else:
@@ -468,7 +477,6 @@ def _frames(result: FlightResult, model: mujoco.MjModel, times: np.ndarray, *, c
     idx = np.clip(np.searchsorted(result.time, times, side="right") - 1, 0, len(result) - 1)
     pos = result.states[:, 0:3]
     ref = result.references[:, 0:3]
-    err = np.linalg.norm(pos - ref, axis=1)
     step = max(1, math.ceil(len(result) / MAX_PATH_SEGMENTS))
     ref_pts = ref[::step]
     if len(ref_pts) and not np.array_equal(ref_pts[-1], ref[-1]):
@@ -481,8 +489,7 @@ def _frames(result: FlightResult, model: mujoco.MjModel, times: np.ndarray, *, c
     ref_rgba = np.array(REFERENCE_RGBA, dtype=np.float32)
     flown_rgba = np.array(FLOWN_RGBA, dtype=np.float32)
     target_rgba = np.array(TARGET_RGBA, dtype=np.float32)
-    title = Panel(("bottom", "right"), (PanelRow((f"{result.controller}  scenario {result.scenario}",)),))
-    legend = Panel(("top", "right"), tuple(PanelRow((text,), rgb) for text, rgb in LEGEND_TEXT), fallback=("bottom", "left"))
+    title = f"{result.controller}  scenario {result.scenario}"
     failure_t = result.failure.get("time") if result.failure else None
 
     view = camera_for(model, camera, np.vstack([pos, ref]))
@@ -508,16 +515,26 @@ def _frames(result: FlightResult, model: mujoco.MjModel, times: np.ndarray, *, c
             distance, tan_half = renderer.eye_distance(ref[j])
             renderer.add_sphere(ref[j], TARGET_FRACTION * 2.0 * distance * tan_half, target_rgba)
             renderer.add_line(pos[j], ref[j], target_rgba, 1.5)
-            e = pos[j] - ref[j]
-            status = Panel(("top", "left"), (PanelRow(("time", f"{t:6.2f} s")), PanelRow(("|e_p|", f"{err[j]:.3f} m")),
-                                              PanelRow(("e_x e_y e_z", f"{e[0]:+.3f} {e[1]:+.3f} {e[2]:+.3f} m"))))  # fmt: skip
-            panels = [status, title]
-            if failure_t is not None and t + 1.0 / fps >= failure_t:
-                panels.append(Panel(("bottom", "left"), (PanelRow(("DIVERGED", f"t = {failure_t:.3f} s"), (1.0, 0.3, 0.3)),)))
-            panels.append(legend)  # last: beside the others where it fits, else above the bottom-left ones
-            yield renderer.render(panels)
+            diverged = failure_t if failure_t is not None and t + 1.0 / fps >= failure_t else None
+            yield renderer.render(frame_panels(title, float(t), pos[j] - ref[j], diverged))
     finally:
         renderer.close()
+
+
+def frame_panels(title: str, t: float, error: np.ndarray, diverged_at: float | None = None) -> list[Panel]:
+    """The text of a frame: time and position error (top left), the title (bottom right), DIVERGED
+    from the failure on (bottom left), and the legend (top right); on a frame too narrow for two
+    panels side by side the last two stack under the time instead."""
+    e = error
+    panels = [
+        Panel(("top", "left"), (PanelRow(("time", f"{t:6.2f} s")), PanelRow(("|e_p|", f"{float(np.linalg.norm(e)):.3f} m")),
+                                PanelRow(("e_x e_y e_z", f"{e[0]:+.3f} {e[1]:+.3f} {e[2]:+.3f} m")))),
+        Panel(("bottom", "right"), (PanelRow((title,)),)),
+    ]  # fmt: skip
+    if diverged_at is not None:
+        panels.append(Panel(("bottom", "left"), (PanelRow(("DIVERGED", f"t = {diverged_at:.3f} s"), (1.0, 0.3, 0.3)),), fallback=("top", "left")))
+    panels.append(Panel(("top", "right"), tuple(PanelRow((text,), rgb) for text, rgb in LEGEND_TEXT), fallback=("top", "left")))
+    return panels
 
 
 def _check_result(result: object) -> None:

@@ -191,3 +191,43 @@ def test_bad_arguments(proposed):
 def test_matplotlib_is_not_imported_with_quadctl():
     code = "import sys, quadctl, quadctl.result, quadctl.runner; assert 'matplotlib' not in sys.modules"
     subprocess.run([sys.executable, "-c", code], check=True)
+
+
+def test_result_plots_itself(proposed, tmp_path):
+    fig = proposed.plot()  # position (Fig. 5a): x, y, z and their errors
+    assert isinstance(fig, Figure) and len(fig.axes) == 6
+    x_line = fig.axes[0].lines[0]  # the flown x, sample for sample
+    np.testing.assert_array_equal(x_line.get_xdata(), proposed.time)
+    np.testing.assert_array_equal(x_line.get_ydata(), proposed.position[:, 0])
+    fig.savefig(tmp_path / "p.png", dpi=plots.DPI)
+    assert_png(tmp_path / "p.png")
+    for kind in ("tracking_3d", "attitude", "inputs", "disturbances"):
+        assert proposed.plot(kind).get_suptitle() == plots.plot(proposed, kind).get_suptitle()
+    with pytest.raises(ConfigError, match="unknown figure 'bode'; valid: tracking_3d, position"):
+        proposed.plot("bode")
+
+
+def test_a_registered_figure_is_written_and_plotted(proposed, tmp_path):
+    def speed(results) -> Figure:
+        r = plots.entries.to_entries(results)[0].result
+        fig = Figure()
+        fig.add_subplot().plot(r.time[1:], np.linalg.norm(np.diff(r.position, axis=0), axis=1) / r.dt)
+        return fig
+
+    plots.FIGURES.register("speed", plots.FigureKind(speed))
+    try:
+        assert proposed.plot("speed").axes[0].lines[0].get_ydata().max() > 0.0
+        assert "speed.png" in {p.name for p in plots.write_figures(proposed, tmp_path)}
+    finally:
+        plots.FIGURES.unregister("speed")
+
+
+def test_plots_read_flights_through_their_protocol_not_the_result_module():
+    import pathlib
+    import re
+
+    sources = pathlib.Path(plots.__file__).parent.glob("*.py")
+    imports = re.compile(r"^\s*(from quadctl\.result import|import quadctl\.result)", re.M)
+    assert not [p.name for p in sources if imports.search(p.read_text())]  # result.plot() imports plots: no circle
+    code = "import sys, quadctl.plots; assert 'quadctl.result' not in sys.modules, 'plots imported the result module'"
+    subprocess.run([sys.executable, "-c", code], check=True)

@@ -155,20 +155,93 @@ def test_result_method_renders_overview(flight, reader, tmp_path):
     check_video(reader(path), 10, 160, 120)
 
 
-@pytest.mark.parametrize("scenario", ["1", "2"])
-def test_overview_camera_keeps_whole_flight_in_view(scenario):
-    r = fly("ndob-afntsm", scenario)
-    model = check_options(camera="overview")
-    points = np.vstack([r.position, r.reference_position])
-    cam = overview_camera(model, points)
+def _angles_from_axis(cam, points: np.ndarray) -> np.ndarray:
+    """Degrees between a free camera's viewing axis and the rays to ``points`` (from its azimuth,
+    elevation, distance and lookat, as MuJoCo places it)."""
     az, el = np.radians(cam.azimuth), np.radians(cam.elevation)
     forward = np.array([np.cos(el) * np.cos(az), np.cos(el) * np.sin(az), np.sin(el)])
     eye = np.asarray(cam.lookat) - cam.distance * forward
-    rays = points - eye
-    angle = np.degrees(np.arccos(np.clip(rays @ forward / np.linalg.norm(rays, axis=1), -1, 1)))
+    rays = np.atleast_2d(points) - eye
+    return np.degrees(np.arccos(np.clip(rays @ forward / np.linalg.norm(rays, axis=1), -1, 1)))
+
+
+@pytest.mark.parametrize("scenario", ["1", "2"])
+def test_cameras_keep_what_they_show_in_view(scenario):
+    """Overview: the whole flight, all the time. Chase: the vehicle and the current reference point at
+    every frame, including the climb from the origin (up to 2.7 m apart), and as close as the MJCF
+    chase camera when they are together."""
+    r = fly("ndob-afntsm", scenario)
+    model = check_options(camera="overview")
     half_fovy = 0.5 * float(model.vis.global_.fovy)  # the narrower half-angle of a 4:3 frame
+    points = np.vstack([r.position, r.reference_position])
+    angle = _angles_from_axis(overview_camera(model, points), points)
     assert angle.max() < half_fovy, (angle.max(), half_fovy)
     assert angle.max() > 0.5 * half_fovy  # and not a speck in the middle of the frame
+
+    chase = video.ChaseCamera(model)
+    cid = model.camera("chase").id
+    mjcf = np.linalg.norm(model.cam_pos[cid]) * np.tan(np.radians(model.cam_fovy[cid] / 2)) / np.tan(np.radians(half_fovy))
+    assert chase.near == pytest.approx(mjcf)  # the same framing as the MJCF camera, on the free camera's fov
+    worst, distances = 0.0, []
+    for j in range(0, len(r), 33):  # every 0.3 s
+        cam = chase.aim(r.position[j], r.reference_position[j])
+        worst = max(worst, _angles_from_axis(cam, np.vstack([r.position[j], r.reference_position[j]])).max())
+        distances.append(cam.distance)
+    assert worst < half_fovy - 3.0, worst  # both inside the frame, with a margin for the vehicle's size
+    assert max(distances) > 1.5 * chase.near  # it backed off during the climb ...
+    assert np.median(distances) == pytest.approx(chase.near)  # ... and is back close while tracking
+
+
+def _green(img: np.ndarray) -> int:
+    img = img.astype(int)
+    return int(((img[..., 1] > 150) & (img[..., 0] < 120) & (img[..., 2] < 120)).sum())
+
+
+@pytest.mark.parametrize("camera", ["chase", "overview"])
+def test_reference_marker_is_visible_and_the_legend_names_the_colours(flight, camera):
+    frame = video.render_frame(flight, 10.0, camera=camera, width=640, height=480)
+    assert frame.shape == (480, 640, 3) and frame.std() > MIN_STD
+    # the reference ball, about 2 % of the frame height in radius whatever the camera's distance
+    # (the old 3 cm ball showed 2 to 34 green pixels on these frames): away from the text panels
+    assert _green(frame[60:420]) > 80
+    # the legend, top right, writes each name in its colour: blue text for the flown path
+    corner = frame[:60, 440:].astype(int)
+    blue_text = (corner[..., 2] > 180) & (corner[..., 0] < 140)
+    assert blue_text.sum() > 20
+
+
+@pytest.mark.parametrize(("width", "height"), [(320, 240), (640, 480), (1280, 720)])
+def test_text_panels_fit_the_frame_without_covering_each_other(flight, width, height):
+    model = check_options(camera="overview", width=width, height=height)
+    screen = video._Offscreen(model, width, height, overview_camera(model, flight.position), max_extra=0)
+    try:
+        panels = video.frame_panels("ndob-afntsm  scenario 1", 12.34, np.array([-0.9, -0.959, -2.341]), diverged_at=5.0)
+        boxes = screen.layout(panels)
+        widest = max(screen._text_width("e_x e_y e_z") + screen._text_width("-0.900 -0.959 -2.341 m"), 1)
+    finally:
+        screen.close()
+    for left, bottom, w, h in boxes:
+        assert 0 <= left and left + w <= width and 0 <= bottom and bottom + h <= height
+    assert boxes[0][2] > widest  # the status box is wider than its widest line
+    for i, a in enumerate(boxes):
+        for b in boxes[i + 1 :]:
+            assert not video._overlap(a, b), (a, b)
+
+
+def test_render_video_shows_frame_progress_on_a_terminal(flight, tmp_path, monkeypatch):
+    import io
+    import sys
+
+    class Terminal(io.StringIO):
+        def isatty(self) -> bool:
+            return True
+
+    terminal = Terminal()
+    monkeypatch.setattr(sys, "stderr", terminal)
+    render_video(flight, tmp_path / "bar.mp4", fps=4, width=64, height=48, duration=1.0, draft=True, progress=True)
+    assert "video bar.mp4:   0%|          | 0/4" in terminal.getvalue()
+    render_video(flight, tmp_path / "quiet.mp4", fps=4, width=64, height=48, duration=1.0, draft=True)
+    assert "quiet.mp4" not in terminal.getvalue()  # progress is off unless asked for
 
 
 @pytest.mark.parametrize(
