@@ -8,6 +8,7 @@ is a terminal: logs, pipes and tests see nothing. Bars left behind are cleared w
 
 from __future__ import annotations
 
+import os
 import sys
 
 
@@ -16,7 +17,18 @@ def progress_bar(total: int, what: str, *, unit: str, show: bool = True):
     flights"); a disabled bar (every call a no-op) unless ``show`` and stderr is a terminal."""
     from tqdm import tqdm
 
-    return tqdm(total=total, desc=what, unit=unit, file=sys.stderr, disable=not (show and sys.stderr.isatty()), leave=False, dynamic_ncols=True)
+    on = show and sys.stderr.isatty()
+    # a terminal nobody sized (script(1) without a terminal, some CI runners) reports 0 x 0, and tqdm then
+    # draws nothing at all: 80 x 24 there; else follow the terminal's width as it changes
+    width = {"dynamic_ncols": True} if on and _columns() else {"ncols": 80, "nrows": 24}
+    return tqdm(total=total, desc=what, unit=unit, file=sys.stderr, disable=not on, leave=False, **width)
+
+
+def _columns() -> int:
+    try:
+        return os.get_terminal_size(sys.stderr.fileno()).columns
+    except (OSError, ValueError):  # not a real file descriptor (a test's stand-in)
+        return 0
 
 
 __all__ = ["progress_bar"]

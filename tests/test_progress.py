@@ -66,3 +66,13 @@ def test_compare_shows_progress_and_marks_the_smallest(capsys, monkeypatch):
     before = len(terminal.getvalue())
     assert main(["compare", "--scenario", "1", "--duration", "3", "--processes", "1", "--no-progress"]) == 0
     assert "compare: flights" not in terminal.getvalue()[before:]  # no bar this time
+
+
+def test_a_terminal_of_zero_columns_still_gets_a_bar(monkeypatch):
+    import quadctl.progress
+
+    terminal = on_terminal(monkeypatch)
+    monkeypatch.setattr(quadctl.progress, "_columns", lambda: 0)  # an unsized pty: tqdm alone would draw nothing
+    with progress_bar(2, "narrow", unit="thing") as bar:
+        bar.update(2)
+    assert "narrow:   0%" in terminal.getvalue()
