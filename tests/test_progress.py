@@ -52,7 +52,7 @@ def test_compare_shows_progress_and_marks_the_smallest(capsys, monkeypatch):
     assert main(["compare", "--scenario", "1", "--duration", "3", "--processes", "1"]) == 0
     out = capsys.readouterr().out
     names = controllers_in_paper_order()
-    assert f"compare: flights:   0%|          | 0/{len(names)}" in terminal.getvalue()
+    assert re.search(rf"compare: flights: +0%\| +\| 0/{len(names)} ", terminal.getvalue())
     lines = out.splitlines()
     assert lines[0] == "Table 2: ESI (eq. 80), scenario 1"
     # the '*' of the x row sits on the controller with the smallest ESI x, computed here independently

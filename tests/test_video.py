@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import math
 import os
+import re
 import stat
 from pathlib import Path
 
@@ -239,7 +240,7 @@ def test_render_video_shows_frame_progress_on_a_terminal(flight, tmp_path, monke
     terminal = Terminal()
     monkeypatch.setattr(sys, "stderr", terminal)
     render_video(flight, tmp_path / "bar.mp4", fps=4, width=64, height=48, duration=1.0, draft=True, progress=True)
-    assert "video bar.mp4:   0%|          | 0/4" in terminal.getvalue()
+    assert re.search(r"video bar\.mp4: +0%\| +\| 0/4 ", terminal.getvalue())
     render_video(flight, tmp_path / "quiet.mp4", fps=4, width=64, height=48, duration=1.0, draft=True)
     assert "quiet.mp4" not in terminal.getvalue()  # progress is off unless asked for
 
