@@ -21,6 +21,7 @@ class _Parser(argparse.ArgumentParser):
 
 def _add_flight_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--plant", default="mujoco", help="a registered plant: mujoco (default), rotors, analytic (eq. (6)), newton-euler, or a user's (quadctl list)")
+    p.add_argument("--vehicle", default="paper", help="a registered vehicle: paper (default, the 1.5 kg frame) or crazyflie (docs/vehicles.md)")
     p.add_argument("--start", default="origin", help="origin (default: at rest at 0) or reference (at rest on the first reference point)")
     p.add_argument("--seed", type=int, default=0, help="seed of the inertia draw (default 0)")
     p.add_argument("--inertia-variation", type=float, default=0.3, help="per-axis uniform inertia variation (default 0.3, the paper's 30%%)")
@@ -170,6 +171,7 @@ def _flight_kwargs(args: argparse.Namespace) -> dict:
 
     kwargs = dict(
         plant=args.plant,
+        vehicle=args.vehicle,
         start=args.start,
         seed=args.seed,
         inertia_variation=args.inertia_variation,

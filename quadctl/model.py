@@ -16,6 +16,7 @@ import numpy as np
 
 from quadctl.errors import ConfigError, UnknownNameError, require
 from quadctl.params import (
+    PAPER_VEHICLE,
     DRAG_ANGULAR_FIELD,
     DRAG_LINEAR_FIELD,
     VEHICLE_BODY,
@@ -23,7 +24,7 @@ from quadctl.params import (
     params_from_model,
 )
 
-#: Model variants: name -> MJCF file in models/.
+#: Model variants of the paper's vehicle: name -> MJCF file in models/ (other vehicles: quadctl.vehicles).
 MODEL_FILES = {"body": "quadrotor.xml", "rotors": "quadrotor_rotors.xml"}
 PAPER_TIMESTEP = 0.009  # s, "Simulation results": Simulink fixed step 0.009 with RK4
 
@@ -48,10 +49,13 @@ def models_dir() -> Path:
         raise ConfigError(f"{exc} (or set QUADCTL_MODELS to a models/ folder)") from None
 
 
-def model_path(variant: str = "body") -> Path:
+def model_path(variant: str = "body", vehicle: str = PAPER_VEHICLE) -> Path:
+    """The MJCF file of ``vehicle``'s model ``variant`` (quadctl.vehicles)."""
+    from quadctl.vehicles import get_vehicle
+
     if variant not in MODEL_FILES:
         raise UnknownNameError("model variant", variant, list(MODEL_FILES))
-    return models_dir() / MODEL_FILES[variant]
+    return models_dir() / get_vehicle(vehicle).model_file(variant)
 
 
 def build_model(
@@ -59,13 +63,18 @@ def build_model(
     *,
     params: VehicleParams | None = None,
     timestep: float = PAPER_TIMESTEP,
+    vehicle: str | None = None,
 ) -> tuple[mujoco.MjModel, VehicleParams]:
-    """Compile a model variant, optionally with another vehicle's mass, inertia and drag.
+    """Compile a model variant of a vehicle, optionally with another mass, inertia and drag.
 
+    The vehicle is ``vehicle``, else the one ``params`` names, else the paper's (quadctl.vehicles).
     Returns the compiled model and the parameters read back from it (the single copy of the numbers).
     """
     require(np.isfinite(timestep) and timestep > 0.0, "timestep", "> 0 s", timestep)
-    spec = mujoco.MjSpec.from_file(str(model_path(variant)))
+    name = vehicle if vehicle is not None else (params.name if params is not None else PAPER_VEHICLE)
+    if params is not None and params.name != name:
+        raise ConfigError(f"params are of vehicle {params.name!r}, the model asked for is {name!r}")
+    spec = mujoco.MjSpec.from_file(str(model_path(variant, name)))
     spec.option.timestep = float(timestep)
     if params is not None:
         body = spec.body(VEHICLE_BODY)

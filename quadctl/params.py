@@ -17,6 +17,9 @@ from quadctl.errors import ConfigError, require, require_finite, require_positiv
 DRAG_LINEAR_FIELD = "quadctl_drag_linear"
 DRAG_ANGULAR_FIELD = "quadctl_drag_angular"
 VEHICLE_BODY = "quadrotor"
+#: Name in the MJCF <custom> section of the <text> naming the vehicle (quadctl.vehicles); absent: "paper".
+VEHICLE_NAME_FIELD = "quadctl_vehicle"
+PAPER_VEHICLE = "paper"
 
 
 @dataclass(frozen=True)
@@ -52,8 +55,10 @@ class VehicleParams:
     drag_linear: tuple[float, float, float] = (0.01, 0.01, 0.01)  # k1, k2, k3, 1/s: eq. (6) writes -k1*xdot
     drag_angular: tuple[float, float, float] = (0.01, 0.01, 0.01)  # k4, k5, k6, N m s/rad, eq. (6)
     limits: ActuatorLimits = ActuatorLimits()
+    name: str = PAPER_VEHICLE  # the vehicle (quadctl.vehicles) whose MJCF the MuJoCo plants compile for these numbers
 
     def __post_init__(self) -> None:
+        require(isinstance(self.name, str) and bool(self.name), "vehicle name", "a non-empty string", self.name)
         require_positive("mass", self.mass)
         require_positive("gravity", self.gravity)
         require(len(self.inertia) == 3, "inertia", "3 principal moments (Jxx, Jyy, Jzz)", self.inertia)
@@ -110,7 +115,17 @@ def params_from_model(model: mujoco.MjModel) -> VehicleParams:
         drag_linear=drag_linear,
         drag_angular=drag_angular,
         limits=limits,
+        name=_vehicle_name(model),
     )
+
+
+def _vehicle_name(model: mujoco.MjModel) -> str:
+    """The vehicle a compiled model says it is (its <text name="quadctl_vehicle">), else the paper's."""
+    index = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_TEXT, VEHICLE_NAME_FIELD)
+    if index < 0:
+        return PAPER_VEHICLE
+    start, size = int(model.text_adr[index]), int(model.text_size[index])
+    return bytes(model.text_data[start : start + size]).split(b"\0", 1)[0].decode()
 
 
 def _numeric(model: mujoco.MjModel, name: str) -> tuple[float, float, float]:

@@ -19,7 +19,7 @@ from quadctl.flight.loop import run_pipeline
 from quadctl.flight.record import APPLIED_AT, COMMAND_AT, MEASURED_AT, STATE_AT
 from quadctl.gains import gains_dict
 from quadctl.model import PAPER_TIMESTEP, build_model, perturbed_params
-from quadctl.params import VehicleParams
+from quadctl.params import PAPER_VEHICLE, VehicleParams
 from quadctl.plant import make_plant
 from quadctl.result import FlightResult
 from quadctl.scenarios import Scenario, get_scenario
@@ -40,9 +40,9 @@ class DivergenceLimits:
     max_tilt: float = 1.5  # rad (86 deg), |phi| or |theta|: beyond it eq. (2) and eq. (8) break down
 
 
-def nominal_params() -> VehicleParams:
-    """The vehicle of models/quadrotor.xml, the controllers' model of the plant."""
-    return build_model("body")[1]
+def nominal_params(vehicle: str = PAPER_VEHICLE) -> VehicleParams:
+    """The nominal numbers of ``vehicle``'s MJCF (quadctl.vehicles), the controllers' model of the plant."""
+    return build_model("body", vehicle=vehicle)[1]
 
 
 def vehicle_for_flight(nominal: VehicleParams, *, inertia_variation: float, mass_variation: float, seed: int) -> VehicleParams:
@@ -58,6 +58,7 @@ def fly(
     scenario: str | Scenario = "1",
     *,
     plant: str = "mujoco",
+    vehicle: str = PAPER_VEHICLE,
     start: str = "origin",
     inertia_variation: float = 0.3,
     mass_variation: float = 0.0,
@@ -80,7 +81,8 @@ def fly(
 
     ``controller``: a registered name, built with ``gains`` (or its defaults) and ``set_gains``
     (field paths to values, as ``--set``), or a :class:`Controller` instance (then flown as it is).
-    ``plant``: a registered plant name. ``start`` "origin": at rest at (0, 0, 0), level, yaw 0 (the
+    ``plant``: a registered plant name; ``vehicle``: a registered vehicle (quadctl.vehicles; its
+    shipped gains file, where it has one, replaces a named controller's defaults). ``start`` "origin": at rest at (0, 0, 0), level, yaw 0 (the
     default, as the paper's figures start); "reference": at rest on the first reference point with the
     desired yaw. ``inertia_variation`` 0.3 is the paper's "30% random variation in moment of inertia",
     drawn from ``seed``. The controller runs every ``control_dt`` (default: the physics step) with the
@@ -116,7 +118,8 @@ def fly(
     for stage in pipeline:
         if not isinstance(stage, Stage) or getattr(stage, "kind", None) not in KINDS:
             raise ConfigError(f"stages must be SensorStage or ActuatorStage instances (quadctl.stages), got {stage!r}")
-    nominal = nominal_params()
+    vehicle_name = vehicle
+    nominal = nominal_params(vehicle_name)
     vehicle = vehicle_for_flight(nominal, inertia_variation=inertia_variation, mass_variation=mass_variation, seed=seed)
     sim = make_plant(plant, params=vehicle, timestep=physics_dt)
     if isinstance(controller, Controller):
@@ -124,6 +127,10 @@ def fly(
             raise ConfigError("gains and set_gains apply to a controller flown by name; this one was built already")
         ctrl, flown_gains = controller, getattr(controller, "gains", None)
     else:
+        if gains is None:  # the vehicle's shipped defaults (quadctl.vehicles), under any set_gains
+            from quadctl.vehicles import default_gain_overrides
+
+            set_gains = {**default_gain_overrides(vehicle_name, controller), **dict(set_gains or {})}
         flown_gains = make_gains(controller, gains, **dict(set_gains or {}))
         ctrl = make_controller(controller, params=nominal, dt=control_dt, gains=flown_gains)
     ctrl.reset()

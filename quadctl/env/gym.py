@@ -106,7 +106,7 @@ class TrackEnv(gymnasium.Env):
         old = self.dm_env
         o = old.options
         physics, vehicle, nominal = vehicle_physics(seed=seed, inertia_variation=o["inertia_variation"], mass_variation=o["mass_variation"],
-                                                    physics_dt=o["physics_dt"], wrench=old.physics.wrench)  # fmt: skip
+                                                    physics_dt=o["physics_dt"], wrench=old.physics.wrench, vehicle=o.get("vehicle", "paper"))  # fmt: skip
         self.dm_env = TrackingEnvironment(physics, old.task, vehicle=vehicle, nominal=nominal, options={**o, "seed": seed},
                                           legacy_step=old.physics.legacy_step)  # fmt: skip
         self.vehicle_seed = seed

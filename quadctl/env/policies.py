@@ -150,8 +150,12 @@ def policy(
         if gains is not None or set_gains:
             raise ConfigError("gains and set_gains apply to a controller given by name; this one was built already")
         return ControllerPolicy(name, control_dt=control_dt, gains=getattr(name, "gains", None))
-    flown_gains = make_gains(name, gains, **dict(set_gains or {}))
     nominal = params if params is not None else (getattr(env, "nominal", None) or nominal_params())
+    if gains is None:  # the vehicle's shipped defaults, as quadctl fly takes them (quadctl.vehicles)
+        from quadctl.vehicles import default_gain_overrides
+
+        set_gains = {**default_gain_overrides(nominal.name, name), **dict(set_gains or {})}
+    flown_gains = make_gains(name, gains, **dict(set_gains or {}))
     ctrl = make_controller(name, params=nominal, dt=control_dt, gains=flown_gains)
     return ControllerPolicy(ctrl, control_dt=control_dt, gains=flown_gains)
 

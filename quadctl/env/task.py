@@ -394,6 +394,7 @@ def load(
     scenario: str | Scenario = "2",
     *,
     plant: str = "mujoco",
+    vehicle: str = "paper",
     start: str = "origin",
     seed: int = 0,
     inertia_variation: float = 0.3,
@@ -447,24 +448,26 @@ def load(
         if getattr(stage, "in_step", False):
             raise ConfigError(f"quadctl.env flies environment stages that act before the episode (wind, timed pushes); {stage.describe()} "
                               "reacts to the flight in every step: fly it with quadctl.fly")  # fmt: skip
+    vehicle_name = vehicle
     physics, vehicle, nominal = vehicle_physics(seed=seed, inertia_variation=inertia_variation, mass_variation=mass_variation, physics_dt=physics_dt,
-                                                wrench=PLANTS[plant])  # fmt: skip
+                                                wrench=PLANTS[plant], vehicle=vehicle_name)  # fmt: skip
     task = TrackingTask(scen, start=start, control_dt=control_dt, physics_dt=physics_dt, disturbance_scale=disturbance_scale,
                         disturbance_time_shift=disturbance_time_shift, start_offset=start_offset, limits=limits, preview=preview,
                         reward=reward, plant=plant)  # fmt: skip
     for position, stage in enumerate(stages):  # as fly: the world's accelerations join the scenario's, before the episode
         context = FlightContext(task.steps, control_dt, physics_dt, int(seed), vehicle, nominal, physics, position)
         task.add_disturbances(stage.disturbance(context, np.arange(task.steps * task.substeps) * physics_dt), stage.describe())
-    options = {"seed": int(seed), "plant": plant, "start": start, "inertia_variation": inertia_variation, "mass_variation": mass_variation,
+    options = {"seed": int(seed), "plant": plant, "vehicle": vehicle_name, "start": start, "inertia_variation": inertia_variation, "mass_variation": mass_variation,
                "disturbance_scale": disturbance_scale, "disturbance_time_shift": disturbance_time_shift,
                "start_offset": [float(v) for v in start_offset], "physics_dt": physics_dt, "control_dt": control_dt}  # fmt: skip
     return TrackingEnvironment(physics, task, vehicle=vehicle, nominal=nominal, options=options, flat_observation=flat_observation,
                                legacy_step=legacy_step)  # fmt: skip
 
 
-def vehicle_physics(*, seed: int, inertia_variation: float, mass_variation: float, physics_dt: float, wrench: str = "xfrc") -> tuple[QuadrotorPhysics, Any, Any]:
-    """(physics, vehicle, nominal): the vehicle ``quadctl fly`` draws from ``seed`` and its physics."""
-    nominal = nominal_params()
+def vehicle_physics(*, seed: int, inertia_variation: float, mass_variation: float, physics_dt: float, wrench: str = "xfrc",
+                    vehicle: str = "paper") -> tuple[QuadrotorPhysics, Any, Any]:  # fmt: skip
+    """(physics, vehicle, nominal): the ``vehicle`` (quadctl.vehicles) ``quadctl fly`` draws from ``seed`` and its physics."""
+    nominal = nominal_params(vehicle)
     vehicle = vehicle_for_flight(nominal, inertia_variation=inertia_variation, mass_variation=mass_variation, seed=int(seed))
     return QuadrotorPhysics.for_vehicle(vehicle, timestep=physics_dt, wrench=wrench), vehicle, nominal
 

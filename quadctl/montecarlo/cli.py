@@ -57,6 +57,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
     a("--inertia-variation", type=float, default=0.3, help="per-axis U(1-v, 1+v) of the moments of inertia (default: 0.3)")
     add_perturbation_arguments(parser)
     a("--plant", default="mujoco", help="mujoco (default), rotors, analytic (eq. (6)) or newton-euler")
+    a("--vehicle", default="paper", help="a registered vehicle: paper (default) or crazyflie (docs/vehicles.md)")
     a("--start", default="origin", help="origin (default) or reference")
     a("--physics-dt", type=float, default=None, help="physics step, s (default: 0.009, the paper's)")
     a("--control-dt", type=float, default=None, help="controller period, s, a multiple of the physics step (default: equal)")
@@ -146,7 +147,7 @@ def sample_flight(args: argparse.Namespace, kwargs: dict[str, Any]) -> tuple[dic
 
     sample_id = index("--sample", args.sample)
     p = perturbations_from_args(args)
-    drawn = draw_sample(p, args.seed, sample_id)
+    drawn = draw_sample(p, args.seed, sample_id, kwargs.get("vehicle", "paper"))
     options = {k: v for k, v in kwargs.items() if k not in ("seed", "inertia_variation")}
     check_fly_options(options)
     return {**sample_fly_arguments(p, drawn), **options}, {"sample_id": sample_id, "seed": args.seed, **drawn}
@@ -165,6 +166,8 @@ def format_sample(sample: dict[str, Any]) -> str:
 # --- quadctl montecarlo --------------------------------------------------------------------------------
 def _flight_options(opts: argparse.Namespace) -> dict[str, Any]:
     options: dict[str, Any] = {"plant": opts.plant, "start": opts.start}
+    if opts.vehicle != "paper":  # only then: the manifest of a paper-vehicle sweep stays as it was
+        options["vehicle"] = opts.vehicle
     if opts.physics_dt is not None:
         options["physics_dt"] = opts.physics_dt
     if opts.control_dt is not None:

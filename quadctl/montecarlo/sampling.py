@@ -164,12 +164,12 @@ def index(name: str, value: Any) -> int:
     return int(value)
 
 
-@functools.lru_cache(maxsize=1)
-def _nominal() -> VehicleParams:
-    return nominal_params()
+@functools.lru_cache(maxsize=4)
+def _nominal(vehicle: str = "paper") -> VehicleParams:
+    return nominal_params(vehicle)
 
 
-def draw_sample(perturbations: Perturbations, seed: int, sample_id: int) -> dict[str, Any]:
+def draw_sample(perturbations: Perturbations, seed: int, sample_id: int, vehicle: str = "paper") -> dict[str, Any]:
     """Every perturbation of sample ``sample_id``, from the stream ``default_rng([seed, sample_id])``.
 
     The draws come in a fixed order and all of them are always drawn (a zero range gives its lower
@@ -186,7 +186,7 @@ def draw_sample(perturbations: Perturbations, seed: int, sample_id: int) -> dict
     shift = float(rng.uniform(*p.disturbance_time_shift))
     offset = rng.uniform(-p.start_offset, p.start_offset, size=3)
     attitude = rng.uniform(-p.attitude_offset, p.attitude_offset, size=3)
-    vehicle = vehicle_for_flight(_nominal(), inertia_variation=p.inertia_variation, mass_variation=p.mass_variation, seed=flight_seed)
+    vehicle = vehicle_for_flight(_nominal(vehicle), inertia_variation=p.inertia_variation, mass_variation=p.mass_variation, seed=flight_seed)
     # the world's draws come after the others: adding them left every earlier sweep's samples as they were
     noise_scale = float(rng.uniform(*p.noise_scale))
     wind_speed, wind_direction = float(rng.uniform(*p.wind_speed)), float(rng.uniform(0.0, 2.0 * math.pi))
@@ -272,5 +272,5 @@ def fly_sample(
     unchanged and must be the sweep's.
     """
     check_fly_options(fly_options)
-    sample = draw_sample(perturbations, seed, sample_id)
+    sample = draw_sample(perturbations, seed, sample_id, fly_options.get("vehicle", "paper"))
     return fly(controller, scenario, **sample_fly_arguments(perturbations, sample), **fly_options)

@@ -88,7 +88,7 @@ def flight_row(
     row = error_row(controller, scenario, seed, sample_id)
     began = wallclock.perf_counter()
     try:
-        sample = draw_sample(perturbations, seed, sample_id)
+        sample = draw_sample(perturbations, seed, sample_id, fly_options.get("vehicle", "paper"))
         row.update(sample)
         check_fly_options(fly_options)
         result = fly(controller, scenario, **sample_fly_arguments(perturbations, sample), **fly_options)

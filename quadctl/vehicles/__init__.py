@@ -1,0 +1,96 @@
+"""Vehicles by name: the MJCF model a flight compiles, the vehicle's own scenarios and default gains.
+
+``--vehicle NAME`` (fly, compare, montecarlo, tune, rank, ``quadctl.env.load(vehicle=)``) picks one. A
+:class:`Vehicle` names its MJCF files per model variant ("body": U1..U4 at the centre of mass;
+"rotors": four rotors, where the vehicle has one), its flights of the paper's two scenarios, and a
+folder of gains files (``<controller>.toml``, the output of a recorded study, experiments/) that
+replace a controller's dataclass defaults when it flies this vehicle. The numbers themselves live only
+in the MJCF: :func:`quadctl.params.params_from_model` reads them, and its ``<text
+name="quadctl_vehicle">`` says which vehicle a compiled model is, so a perturbed draw of it
+(:class:`quadctl.params.VehicleParams` with ``name``) compiles the same file again.
+
+Built in: ``paper`` (Wei & Jiang 2023's 1.5 kg frame, models/quadrotor.xml) and ``crazyflie``
+(Bitcraze Crazyflie 2.x, models/crazyflie.xml; sources in the file and docs/vehicles.md). Users add
+theirs with :func:`register_vehicle` or the entry-point group ``quadctl.vehicles``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+from quadctl.errors import ConfigError, require
+from quadctl.params import PAPER_VEHICLE
+from quadctl.registry import Registry
+
+GAINS_DIR = Path(__file__).resolve().parent / "gains"
+
+
+@dataclasses.dataclass(frozen=True)
+class Vehicle:
+    """One vehicle: ``models`` variant -> MJCF file name in models/, ``scenarios`` its flights of the
+    paper's scenarios 1 and 2, ``gains`` a folder of default gains files (None: the controllers' own)."""
+
+    name: str
+    summary: str
+    models: Mapping[str, str]
+    scenarios: tuple[str, ...]
+    gains: Path | None = None
+
+    def model_file(self, variant: str) -> str:
+        if variant not in self.models:
+            raise ConfigError(f"vehicle {self.name!r} has no {variant!r} model (it has: {', '.join(self.models)})")
+        return self.models[variant]
+
+    def gains_file(self, controller: str) -> Path | None:
+        """The shipped gains file of ``controller`` for this vehicle, if there is one."""
+        if self.gains is None:
+            return None
+        path = self.gains / f"{controller}.toml"
+        return path if path.is_file() else None
+
+
+def _adapt(name: str, loaded: Any) -> Vehicle:
+    if not isinstance(loaded, Vehicle):
+        raise ConfigError(f"entry point {name!r} of quadctl.vehicles must name a quadctl.vehicles.Vehicle, got {loaded!r}")
+    return loaded
+
+
+VEHICLES: Registry[Vehicle] = Registry("vehicle", adapt=_adapt)
+
+
+def register_vehicle(vehicle: Vehicle, *, replace: bool = False) -> Vehicle:
+    require(isinstance(vehicle, Vehicle), "vehicle", "a quadctl.vehicles.Vehicle", vehicle)
+    require("body" in vehicle.models, f"vehicle {vehicle.name!r} models", 'a "body" variant (U1..U4 actuators)', dict(vehicle.models))
+    return VEHICLES.register(vehicle.name, vehicle, replace=replace)
+
+
+def get_vehicle(name: str) -> Vehicle:
+    return VEHICLES.get(name)
+
+
+def vehicle_names() -> list[str]:
+    return VEHICLES.names()
+
+
+def default_gain_overrides(vehicle: str, controller: str) -> dict[str, Any]:
+    """The dotted gain overrides of ``vehicle``'s shipped gains file for ``controller`` ({} if none)."""
+    path = get_vehicle(vehicle).gains_file(controller)
+    if path is None:
+        return {}
+    from quadctl.controllers import controller_entry
+    from quadctl.gains import load_gains_file
+
+    return load_gains_file(path, controller, controller_entry(controller).gains_type())
+
+
+register_vehicle(Vehicle(PAPER_VEHICLE, "Wei & Jiang (2023): 1.5 kg, J = (0.0211, 0.0212, 0.0366) kg m^2, eq. (76) limits",
+                         {"body": "quadrotor.xml", "rotors": "quadrotor_rotors.xml"}, ("1", "2")))  # fmt: skip
+register_vehicle(Vehicle("crazyflie", "Bitcraze Crazyflie 2.x: 27 g, J = (16.6, 16.7, 29.3) 1e-6 kg m^2 (Förster 2015), X frame d = 46 mm",
+                         {"body": "crazyflie.xml"}, ("crazyflie-1", "crazyflie-2"), GAINS_DIR / "crazyflie"))  # fmt: skip
+
+from quadctl.vehicles import scaling  # noqa: E402,F401  (registers the scaled scenarios)
+
+__all__ = ["VEHICLES", "Vehicle", "register_vehicle", "get_vehicle", "vehicle_names", "default_gain_overrides"]
