@@ -87,6 +87,9 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--no-parallel", action="store_true", help="skip the parallel-efficiency measurement")
     bench.add_argument("--no-cold-start", action="store_true", help="skip the cold-start measurement")
     _add_view_parser(sub)
+    from quadctl.tuning.cli import register as register_tuning
+
+    register_tuning(sub, COMMANDS)  # quadctl tune, quadctl rank
     return parser
 
 

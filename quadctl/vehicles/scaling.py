@@ -19,8 +19,8 @@ import functools
 
 from quadctl.scenarios import Piece, PiecewiseSignal, Scenario, Sinusoid, get_scenario, register_scenario
 
-#: name of the scaled scenario -> (the paper's scenario, vehicle, length scale L)
-SCALED = {"crazyflie-1": ("1", "crazyflie", 0.5), "crazyflie-2": ("2", "crazyflie", 0.5)}
+#: name of the scaled scenario -> (the paper vehicle's scenario, vehicle, length scale L)
+SCALED = {"crazyflie-1": ("1", "crazyflie", 0.5), "crazyflie-2": ("2", "crazyflie", 0.5), "crazyflie-tuning": ("tuning", "crazyflie", 0.5)}
 
 
 def scale_signal(signal: PiecewiseSignal, factor: float) -> PiecewiseSignal:
@@ -61,5 +61,12 @@ def _factory(name: str):
     return lambda: scaled_scenario(get_scenario(paper), name=name, vehicle=vehicle, length=length)
 
 
+def _tuning() -> Scenario:
+    from quadctl.tuning.conditions import tuning_scenario
+
+    return tuning_scenario()
+
+
+register_scenario("tuning", _tuning)  # the training scenario of quadctl tune (quadctl.tuning.conditions)
 for _name in SCALED:
     register_scenario(_name, _factory(_name))

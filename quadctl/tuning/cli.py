@@ -1,0 +1,89 @@
+"""``quadctl tune CONTROLLER`` and ``quadctl rank``: the parsers and what they run."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time as wallclock
+from pathlib import Path
+from typing import Any
+
+
+def add_tune_parser(sub) -> None:  # noqa: ANN001 - argparse's subparsers action
+    p = sub.add_parser("tune", help="tune a controller's gains with Optuna on stated training conditions; write a --gains file")
+    p.add_argument("controller", help="a registered controller (quadctl list)")
+    p.add_argument("--vehicle", default="paper", help="paper (default) or crazyflie (docs/vehicles.md)")
+    p.add_argument("--mode", default="single", choices=("single", "multi"), help="single: weighted ESI with the roughness guard; multi: ESI vs roughness, the Pareto front")
+    p.add_argument("--sampler", default="tpe", choices=("tpe", "cmaes"), help="Optuna sampler (default tpe; cmaes: single mode)")
+    p.add_argument("--trials", type=int, default=48, help="candidates (default 48): the budget, trials x samples flights")
+    p.add_argument("--batch", type=int, default=8, help="candidates asked and flown together (default 8; part of the study's identity)")
+    p.add_argument("--startup", type=int, default=12, help="random candidates before TPE's model (default 12)")
+    p.add_argument("--seed", type=int, default=0, help="the sampler's seed (default 0)")
+    p.add_argument("--samples", type=int, default=3, help="Monte Carlo draws of vehicle, disturbance and start per candidate (default 3)")
+    p.add_argument("--plant", default="mujoco", help="the plant flown (default mujoco; analytic is the eq. (6) model)")
+    p.add_argument("--roughness-cap", type=float, default=2.0, help="the guard: full-scale torque swings per second (default 2)")
+    p.add_argument("--heldout-samples", type=int, default=10, help="draws of the held-out evaluation (default 10; 0 skips it)")
+    p.add_argument("--storage", type=Path, default=None, help="the Optuna SQLite file (default results/tune/NAME.db); the same command resumes it")
+    p.add_argument("--out", type=Path, default=None, help="the gains file to write (default results/tune/NAME.toml); NAME.json beside it")
+    p.add_argument("--scheduler", default="local", metavar="ADDRESS", help='"local" (a LocalCluster, default), "serial", or tcp://host:8786')
+    p.add_argument("--workers", type=int, default=None, help="LocalCluster worker processes (default: every usable core)")
+    p.add_argument("--json", action="store_true", help="print the result as one JSON object")
+
+
+def add_rank_parser(sub) -> None:  # noqa: ANN001
+    p = sub.add_parser("rank", help="the paper's ranking three ways (paper gains vs tuned baselines; all tuned by one study; Pareto fronts)")
+    p.add_argument("--vehicle", default="paper", help="paper (default) or crazyflie")
+    p.add_argument("--studies", type=Path, default=None, help="folder of the study results NAME.json (default experiments/studies/VEHICLE)")
+    p.add_argument("--samples", type=int, default=10, help="held-out Monte Carlo draws per scenario (default 10)")
+    p.add_argument("--out", type=Path, default=Path("results/rank"), help="tables.md, rank.json and the Pareto figure (default results/rank)")
+    p.add_argument("--scheduler", default="local", metavar="ADDRESS")
+    p.add_argument("--workers", type=int, default=None)
+
+
+def config_from_args(args: argparse.Namespace):
+    from quadctl.tuning.conditions import training_conditions
+    from quadctl.tuning.objective import Objective
+    from quadctl.tuning.study import StudyConfig
+
+    cond = training_conditions(args.vehicle, samples=args.samples, plant=args.plant)
+    return StudyConfig(args.controller, cond, Objective(roughness_cap=args.roughness_cap), mode=args.mode, sampler=args.sampler,
+                       trials=args.trials, batch=args.batch, startup=args.startup, seed=args.seed)  # fmt: skip
+
+
+def cmd_tune(args: argparse.Namespace) -> int:
+    from quadctl.errors import require
+    from quadctl.tuning.flights import FlightPool
+    from quadctl.tuning.report import study_report, tune_and_report
+
+    require(args.heldout_samples >= 0, "--heldout-samples", ">= 0", args.heldout_samples)
+    config = config_from_args(args)  # every option checked before a cluster starts
+    storage = args.storage or Path("results/tune") / f"{config.name}.db"
+    out = args.out or Path("results/tune") / f"{config.name}.toml"
+    storage.parent.mkdir(parents=True, exist_ok=True)
+    with FlightPool(args.scheduler, n_workers=args.workers) as pool:
+        report = tune_and_report(config, storage, pool, heldout_samples=args.heldout_samples, gains_out=out,
+                                 progress=lambda n, total: print(f"\rtune {config.name}: {n}/{total} candidates", end="", file=sys.stderr, flush=True))  # fmt: skip
+    print(file=sys.stderr)
+    print(json.dumps(report) if args.json else study_report(report))
+    return 0
+
+
+def cmd_rank(args: argparse.Namespace) -> int:
+    from quadctl.tuning.flights import FlightPool
+    from quadctl.tuning.rank import rank_vehicle
+
+    studies = args.studies or Path("experiments/studies") / args.vehicle
+    with FlightPool(args.scheduler, n_workers=args.workers) as pool:
+        began = wallclock.perf_counter()
+        md = rank_vehicle(args.vehicle, studies, pool, samples=args.samples, out=args.out)
+    print(md)
+    print(f"({wallclock.perf_counter() - began:.0f} s; written into {args.out})")
+    return 0
+
+
+def register(sub, commands: dict[str, Any]) -> None:  # noqa: ANN001
+    add_tune_parser(sub)
+    add_rank_parser(sub)
+    commands["tune"] = cmd_tune
+    commands["rank"] = cmd_rank

@@ -1,0 +1,56 @@
+"""A study's winner as a gains TOML file ``quadctl fly --gains`` reads (quadctl.gains), and back."""
+
+from __future__ import annotations
+
+import math
+import os
+import tempfile
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+
+def _value(v: Any) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, float):
+        if not math.isfinite(v):
+            raise ValueError(f"a gains file holds finite numbers, got {v!r}")
+        return repr(v)
+    if isinstance(v, int):
+        return str(v)
+    if isinstance(v, str):
+        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(_value(x) for x in v) + "]"
+    raise TypeError(f"cannot write {v!r} into a gains file")
+
+
+def gains_toml(controller: str, overrides: Mapping[str, Any], header: Sequence[str] = ()) -> str:
+    """The TOML text of ``overrides`` (dotted paths become tables), ``header`` lines as comments."""
+    lines = [f"# {h}" if h else "#" for h in header]
+    lines.append(f'controller = "{controller}"')
+    top = {k: v for k, v in overrides.items() if "." not in k}
+    lines += [f"{k} = {_value(v)}" for k, v in sorted(top.items())]
+    tables: dict[str, dict[str, Any]] = {}
+    for k, v in overrides.items():
+        if "." in k:
+            table, key = k.rsplit(".", 1)
+            tables.setdefault(table, {})[key] = v
+    for table in sorted(tables):
+        lines += ["", f"[{table}]", *(f"{k} = {_value(v)}" for k, v in sorted(tables[table].items()))]
+    return "\n".join(lines) + "\n"
+
+
+def write_atomic(path: str | Path, text: str) -> Path:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as f:
+            f.write(text)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return path
