@@ -1,0 +1,131 @@
+"""The fair ranking (``quadctl rank``): the paper's ranking three ways, on both of a vehicle's scenarios.
+
+1. **today**: NDOB-AFNTSM with the paper's gains (its dataclass defaults) against the baselines'
+   defaults for the vehicle (the paper vehicle: the grid rule of docs/baselines.md; a vehicle with
+   shipped study gains: those);
+2. **one study**: every controller with the winner of the same single-objective study
+   (experiments/tune_studies.py: same budget, conditions, objective and guard);
+3. **Pareto fronts**: every controller's front of the multi-objective study (weighted ESI against
+   torque roughness, training conditions) in one figure.
+
+Ways 1 and 2 are flown on the vehicle's two paper scenarios on held-out Monte Carlo draws (seed
+:data:`quadctl.tuning.conditions.HELDOUT_SEED`, which no study flew), the same draws for every
+controller; each cell is the mean over the draws with its 95 % Student-t confidence interval.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from pathlib import Path
+from typing import Any
+
+from quadctl.errors import ConfigError
+from quadctl.tuning.conditions import HELDOUT_SEED, training_conditions
+from quadctl.tuning.evaluate import Entry, Summary, evaluate
+from quadctl.tuning.gainsfile import write_atomic
+
+WAYS = ("today", "one study")
+
+
+def _study(studies: Path, controller: str, vehicle: str, mode: str) -> dict[str, Any]:
+    path = studies / f"{controller}-{vehicle}-{mode}.json"
+    if not path.is_file():
+        raise ConfigError(f"no study result {str(path)!r}: run python experiments/tune_studies.py (or quadctl tune {controller} --vehicle {vehicle} --mode {mode})")
+    return json.loads(path.read_text())
+
+
+def rank_vehicle(vehicle: str, studies: Path, pool, *, samples: int, out: Path) -> str:
+    """Fly ways 1 and 2, draw way 3; write tables.md, rank.json and pareto-VEHICLE.png into ``out``."""
+    from quadctl.controllers import BUILTIN_CONTROLLERS, make_gains
+    from quadctl.vehicles import get_vehicle
+
+    names = list(BUILTIN_CONTROLLERS)
+    single = {c: _study(Path(studies), c, vehicle, "single") for c in names}
+    multi = {c: _study(Path(studies), c, vehicle, "multi") for c in names}
+    base = training_conditions(vehicle)
+    tuned = {c: make_gains(c, **{k: tuple(v) if isinstance(v, list) else v for k, v in single[c]["best"]["overrides"].items()}) for c in names}
+    today = {c: (make_gains(c) if c == "ndob-afntsm" else None) for c in names}  # None: the vehicle's defaults, as quadctl fly flies
+    entries, keys = [], {}
+    for scen in get_vehicle(vehicle).scenarios:
+        cond = dataclasses.replace(base, scenarios=(scen,), samples=samples, seed=HELDOUT_SEED)
+        for way, gains in (("today", today), ("one study", tuned)):
+            for c in names:
+                key = (scen, c, repr(gains[c]) if gains[c] is not None else repr(make_gains(c, **_vehicle_defaults(vehicle, c))))
+                if key not in keys:  # the same gains on the same flights are flown once
+                    keys[key] = len(entries)
+                    entries.append(Entry(f"{scen}/{way}/{c}", c, gains[c], cond))
+                keys[(scen, way, c)] = keys[key]
+    summaries, _ = evaluate(entries, pool)
+    result = {scen: {way: {c: summaries[keys[(scen, way, c)]] for c in names} for way in WAYS} for scen in get_vehicle(vehicle).scenarios}
+    out = Path(out)
+    figure = plot_fronts(multi, single, out / f"pareto-{vehicle}.png", vehicle)
+    md = ranking_markdown(vehicle, result, samples) + f"\n\n![Pareto fronts]({figure.name})\n"
+    write_atomic(out / f"tables-{vehicle}.md", md)
+    plain = {s: {w: {c: v.to_dict() for c, v in d.items()} for w, d in ways.items()} for s, ways in result.items()}
+    write_atomic(out / f"rank-{vehicle}.json", json.dumps({"vehicle": vehicle, "samples": samples, "seed": HELDOUT_SEED, "ranking": plain,
+                                                          "pareto": {c: multi[c]["pareto"] for c in names}}, indent=1) + "\n")  # fmt: skip
+    return md
+
+
+def _vehicle_defaults(vehicle: str, controller: str) -> dict[str, Any]:
+    from quadctl.vehicles import default_gain_overrides
+
+    return default_gain_overrides(vehicle, controller)
+
+
+def ranking_markdown(vehicle: str, result: dict[str, dict[str, dict[str, Summary]]], samples: int) -> str:
+    """Per scenario: the weighted ESI (x + y + z) and roughness of every controller both ways, mean ±
+    95 % CI over ``samples`` held-out draws, with each way's rank (1 = least ESI; failed flights last)."""
+    lines = [f"### {vehicle}: the ranking two ways, held-out draws (n = {samples} per cell, mean ± 95 % CI)"]
+    for scen, ways in result.items():
+        lines += ["", f"Scenario {scen}", "",
+                  "| controller | today: ESI x+y+z | rank | roughness | one study: ESI x+y+z | rank | roughness |", "|---|---|---|---|---|---|---|"]  # fmt: skip
+        ranks = {w: _ranks(ways[w]) for w in WAYS}
+        for c in ways["today"]:
+            cells = []
+            for w in WAYS:
+                s = ways[w][c]
+                failed = f" ({s.failed} failed)" if s.failed else ""
+                cells += [f"{s.esi}{failed}", str(ranks[w][c]), str(s.roughness)]
+            lines.append(f"| {c} | " + " | ".join(cells) + " |")
+    lines.append("\nroughness: full-scale torque swings per second (max over u2..u4; the guard is 2). A controller with failed flights ranks after those without.")
+    return "\n".join(lines)
+
+
+def _ranks(d: dict[str, Summary]) -> dict[str, int]:
+    order = sorted(d, key=lambda c: (d[c].failed, d[c].esi.mean))
+    return {c: i + 1 for i, c in enumerate(order)}
+
+
+def plot_fronts(multi: dict[str, dict], single: dict[str, dict], path: Path, vehicle: str) -> Path:
+    """Every controller's Pareto front (training ESI against roughness) in one figure; the single
+    study's winner of each marked."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(7.5, 5.0))
+    for i, (c, rep) in enumerate(multi.items()):
+        pts = sorted((p["score"]["roughness"], p["score"]["esi"]) for p in rep["pareto"])
+        color = f"C{i}"
+        if pts:
+            ax.step([p[0] for p in pts], [p[1] for p in pts], where="post", color=color, label=f"{c} ({len(pts)} on the front)")
+            ax.plot([p[0] for p in pts], [p[1] for p in pts], "o", color=color, ms=4)
+        b = single[c]["best"]["score"]
+        ax.plot([b["roughness"]], [b["esi"]], "*", color=color, ms=12, mec="k")
+    cap = next(iter(single.values()))["config"]["objective"]["roughness_cap"]
+    ax.axvline(cap, color="0.5", ls="--", lw=1, label=f"guard: {cap:g} swings/s")
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel("torque roughness: max over u2..u4 of IADU / (U_max T) (full-scale swings per second)")
+    ax.set_ylabel("weighted ESI x + y + z (m² s), eq. (80)")
+    ax.set_title(f"Pareto fronts of the multi-objective studies, {vehicle} vehicle, training conditions\n(★: the single-objective study's winner)")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=8)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path

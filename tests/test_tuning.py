@@ -1,0 +1,206 @@
+"""quadctl tune: spaces from gains dataclasses, the objective's arithmetic, seeded studies that resume
+exactly after an interrupt, Dask = serial, the gains file fly --gains reads, and the shipped gains
+files equal to the recorded studies' output (experiments/tune_studies.py)."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import sys
+from pathlib import Path
+
+import pytest
+
+from quadctl.cli import main
+from quadctl.controllers import BUILTIN_CONTROLLERS, make_gains
+from quadctl.errors import ConfigError
+from quadctl.gains import load_gains_file
+from quadctl.runner import nominal_params
+from quadctl.tuning.conditions import Conditions, heldout_conditions, training_conditions
+from quadctl.tuning.flights import FlightPool
+from quadctl.tuning.gainsfile import gains_toml
+from quadctl.tuning.objective import Objective, Score, score
+from quadctl.tuning.space import Knob, derive_space, overrides_from_factors, round_significant, space_for
+from quadctl.tuning.study import Candidate, StudyConfig, StudyOutcome, run_study
+
+ROOT = Path(__file__).resolve().parents[1]
+pytestmark = pytest.mark.filterwarnings("ignore::FutureWarning")
+
+
+@dataclasses.dataclass(frozen=True)
+class _Gains:
+    k: float = 2.0
+    band: tuple[float, float, float] = (1.0, 2.0, 3.0)
+    order: int = 3
+    zero: float = 0.0
+    law: str = "tanh"
+    signs: tuple[float, float] = (1.0, -1.0)
+
+
+def test_space_is_derived_from_the_positive_float_fields_of_a_gains_dataclass():
+    assert [k.path for k in derive_space(_Gains)] == ["k", "band"]
+    assert all((k.low, k.high) == (0.1, 10.0) for k in derive_space(_Gains))
+
+    class Declared(_Gains):
+        tuning_space = (Knob("k", 0.5, 2.0),)
+
+    from quadctl.controllers import register
+
+    register("test-declared", Declared, "a test controller")(type("C", (), {}))
+    assert space_for("test-declared") == (Knob("k", 0.5, 2.0),)
+    with pytest.raises(ConfigError, match="low < high"):
+        Knob("k", 2.0, 1.0)
+
+
+def test_a_point_of_the_space_is_defaults_times_factors_with_inertia_scaling_per_axis():
+    space = space_for("pid")
+    factors = {k.name: 2.0 for k in space}
+    paper, cf = make_gains("pid"), nominal_params("crazyflie").inertia
+    j = nominal_params("paper").inertia
+    o = overrides_from_factors("pid", space, factors, "crazyflie")
+    assert o["kp_position"] == tuple(round_significant(2.0 * v) for v in paper.kp_position)  # m/s^2 per m: every vehicle's
+    for got, default, a, b in zip(o["kp_attitude"], paper.kp_attitude, cf, j):
+        assert got == pytest.approx(2.0 * default * a / b, rel=5e-7)  # N m/rad: scaled by J_cf / J_paper, 7 digits
+    assert overrides_from_factors("pid", space, {k.name: 1.0 for k in space}, "paper")["kd_attitude"] == paper.kd_attitude
+
+
+def _row(status="ok", esi=(0.1, 0.2, 0.3, 1.0, 1.0, 1.0), iadu=(0.0, 4.0, 8.0, 1.0)):
+    keys = ("x", "y", "z", "phi", "theta", "psi")
+    return {"status": status, **{f"esi_{k}": v for k, v in zip(keys, esi)}, **{f"iadu_u{i + 1}": v for i, v in enumerate(iadu)}}
+
+
+def test_objective_weighted_esi_roughness_and_guard_by_hand():
+    obj = Objective(roughness_cap=2.0)
+    s = score([_row(), _row(esi=(0.3, 0.0, 0.0, 9.0, 9.0, 9.0), iadu=(0.0, 1.0, 1.0, 9.0))], obj, torque_max=(1.0, 2.0, 4.0), durations=(2.0, 4.0))
+    # flight 1: ESI 0.6; roughness max(4/(1*2), 8/(2*2), 1/(4*2)) = 2; flight 2: 0.3 and max(1/4, 1/8, 9/16) = 0.5625
+    assert s == Score(esi=pytest.approx(0.45), roughness=pytest.approx((2.0 + 0.5625) / 2), failed=0, flights=2, feasible=True)
+    failed = score([_row(), _row(status="diverged")], obj, torque_max=(1.0, 2.0, 4.0), durations=(2.0, 2.0))
+    assert failed.esi == pytest.approx((0.6 + obj.failed_esi) / 2) and failed.failed == 1 and not failed.feasible
+    rough = score([_row(iadu=(0, 10.0, 0, 0))], obj, torque_max=(1.0, 1.0, 1.0), durations=(2.0,))
+    assert rough.roughness == 5.0 and not rough.feasible  # over the cap: chattering is not rewarded
+
+
+def test_pareto_front_is_the_non_dominated_set_of_the_flights_that_did_not_fail():
+    def cand(n, esi, rough, failed=0):
+        return Candidate(n, {}, {}, Score(esi, rough, failed, 1, failed == 0 and rough <= 2.0))
+
+    cands = (cand(0, 1.0, 1.0), cand(1, 0.5, 3.0), cand(2, 2.0, 0.5), cand(3, 1.5, 1.5), cand(4, 0.1, 0.1, failed=1), cand(5, 0.5, 3.0))
+    outcome = StudyOutcome(None, cands, 0.0, 0)  # type: ignore[arg-type]  (the fronts need no configuration)
+    assert [c.number for c in outcome.pareto()] == [1, 5, 0, 2]  # 3 is dominated by 0; 4 failed
+    assert outcome.best.number == 0  # the feasible one of least ESI (1 and 5 break the guard)
+
+
+def _tiny(controller="tsmc", **kw) -> StudyConfig:
+    cond = dataclasses.replace(training_conditions("paper", samples=1), start="reference")
+    return StudyConfig(controller, cond, **{"trials": 4, "batch": 2, "startup": 2, "seed": 5, **kw})
+
+
+class _Interrupting:
+    """A serial pool that raises KeyboardInterrupt on its ``after``-th call (Ctrl-C mid-study)."""
+
+    def __init__(self, after: int) -> None:
+        self.calls, self.after, self.inner = 0, after, FlightPool("serial")
+
+    def rows(self, jobs):
+        self.calls += 1
+        if self.calls == self.after:
+            raise KeyboardInterrupt
+        return self.inner.rows(jobs)
+
+
+def _numbers(outcome):
+    return [(c.factors, c.overrides, c.score) for c in outcome.candidates]
+
+
+def test_a_study_is_seeded_resumes_exactly_after_an_interrupt_and_refuses_other_settings(tmp_path):
+    config = _tiny()
+    with FlightPool("serial") as pool:
+        whole = run_study(config, tmp_path / "a.db", pool)
+    assert len(whole.candidates) == 4 and whole.flights == 4
+    assert whole.candidates[0].factors == {k.name: 1.0 for k in config.space}  # candidate 0: the defaults
+    with pytest.raises(KeyboardInterrupt):
+        run_study(config, tmp_path / "b.db", _Interrupting(after=2))  # the second batch is cut off
+    with FlightPool("serial") as pool:
+        resumed = run_study(config, tmp_path / "b.db", pool)
+    assert resumed.flights == 2  # only the batch cut off
+    assert _numbers(resumed) == _numbers(whole)  # the same candidates and scores as uninterrupted
+    with pytest.raises(ConfigError, match="other settings"):
+        run_study(dataclasses.replace(config, seed=6), tmp_path / "a.db", FlightPool("serial"))
+    with FlightPool("serial") as pool:
+        other = run_study(dataclasses.replace(config, seed=6), tmp_path / "c.db", pool)
+    assert _numbers(other)[1:] != _numbers(whole)[1:]  # the seed matters
+
+
+def test_flights_on_a_local_dask_cluster_equal_the_serial_ones():
+    config = _tiny()
+    flights = config.conditions.flights()
+    jobs = [("pid", scen, config.conditions.perturbations, 11, i, config.conditions.fly_options()) for scen, _ in flights for i in (0, 1)]
+    serial = FlightPool("serial").rows(jobs)
+    with FlightPool("local", n_workers=2) as pool:
+        parallel = pool.rows(jobs)
+    for a, b in zip(serial, parallel):
+        a, b = dict(a), dict(b)
+        a.pop("wall_s"), b.pop("wall_s")
+        assert a == b
+
+
+def test_the_winner_is_a_gains_file_fly_reads(tmp_path, capsys):
+    config = _tiny("pid", mode="multi")
+    out = tmp_path / "pid.toml"
+    with FlightPool("serial") as pool:
+        from quadctl.tuning.report import tune_and_report
+
+        report = tune_and_report(config, tmp_path / "s.db", pool, heldout_samples=1, gains_out=out)
+    overrides = load_gains_file(out, "pid", make_gains("pid"))
+    assert make_gains("pid", **overrides) == make_gains("pid", **{k: tuple(v) for k, v in report["best"]["overrides"].items()})
+    assert set(report["heldout"]) == {"training", "training scenario, other draws", "scenario 1", "scenario 2"}
+    assert report["heldout"]["training"]["esi"]["mean"] == pytest.approx(report["best"]["score"]["esi"], rel=1e-12)  # re-flown: the same
+    assert report["pareto"] and json.loads(out.with_suffix(".json").read_text())["study"] == "pid-paper-multi"
+    capsys.readouterr()
+    assert main(["fly", "--controller", "pid", "--scenario", "2", "--duration", "3", "--gains", str(out), "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["gains"]["kp_position"] == list(make_gains("pid", **overrides).kp_position)
+
+
+def test_tune_command_line_checks_its_options_before_any_flight(capsys):
+    assert main(["tune", "pid", "--trials", "0", "--scheduler", "serial"]) == 2
+    assert "trials must be an integer >= 1" in capsys.readouterr().err
+    assert main(["tune", "no-such-controller", "--scheduler", "serial"]) == 2
+    assert main(["tune", "pid", "--mode", "multi", "--sampler", "cmaes", "--scheduler", "serial"]) == 2
+    assert "CMA-ES is single-objective" in capsys.readouterr().err
+
+
+def test_heldout_conditions_are_other_draws_and_the_vehicles_paper_scenarios():
+    train = training_conditions("crazyflie", samples=2)
+    held = heldout_conditions(train, samples=3)
+    assert [c.scenarios for c in held.values()] == [("crazyflie-tuning",), ("crazyflie-1",), ("crazyflie-2",)]
+    assert all(c.seed != train.seed and c.samples == 3 and c.vehicle == "crazyflie" for c in held.values())
+    with pytest.raises(ConfigError, match="held-out seed"):
+        heldout_conditions(train, seed=train.seed)
+
+
+def _experiments():
+    sys.path.insert(0, str(ROOT / "experiments"))
+    try:
+        import tune_studies
+    finally:
+        sys.path.pop(0)
+    return tune_studies
+
+
+@pytest.mark.parametrize("vehicle", ["paper", "crazyflie"])
+@pytest.mark.parametrize("controller", BUILTIN_CONTROLLERS)
+def test_shipped_gains_files_equal_the_recorded_studys_output(controller, vehicle):
+    """The gains file is what the recorded study (configuration and seed in experiments/) chose."""
+    from quadctl.tuning.report import gains_header
+
+    ts = _experiments()
+    config = ts.study_config(controller, vehicle, "single")
+    result = json.loads(ts.result_path(config).read_text())
+    assert result["config"] == json.loads(json.dumps(config.to_dict()))  # the study of the configuration in experiments/
+    best = result["best"]
+    feasible = [c for c in [best] if c["score"]["feasible"]]
+    assert feasible and best["number"] < config.trials
+    expected = gains_toml(controller, {k: tuple(v) if isinstance(v, list) else v for k, v in best["overrides"].items()}, gains_header(config, best))
+    assert ts.gains_path(controller, vehicle).read_text() == expected
+    assert make_gains(controller, **load_gains_file(ts.gains_path(controller, vehicle), controller, make_gains(controller)))  # loads and checks
