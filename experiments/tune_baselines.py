@@ -19,8 +19,10 @@ The paper gives no gains for its baselines, so each one gets the same treatment 
 * winner: the qualified candidate of least cost (ties: the earlier one). Its gains become the
   defaults of the baseline's gains dataclass.
 
-Run:  python experiments/tune_baselines.py [--processes 2] [--out experiments/baseline_gains.json]
-Writes the JSON (winners, every candidate's row) and prints the tables of docs/baselines.md.
+Run:  python experiments/tune_baselines.py [--processes 2]
+Writes experiments/baseline_gains.json (the rule and the winners, small) and the whole log (every
+candidate's row, 34k lines: regenerated, not checked in) into results/tune_baselines/, and prints the
+tables of docs/baselines.md.
 """
 
 from __future__ import annotations
@@ -41,7 +43,7 @@ from quadctl.controllers.ntsmc import NtsmcGains
 from quadctl.controllers.pid import PidGains
 from quadctl.controllers.tsmc import TsmcGains
 from quadctl.runner import nominal_params, vehicle_for_flight
-from quadctl.scenarios import Piece, PiecewiseSignal, Scenario, Sinusoid, cosine
+from quadctl.tuning.conditions import tuning_scenario  # the TUNING scenario, shared with quadctl tune
 
 N_GLOBAL = 80  # log-uniform candidates per baseline
 N_ROUNDS, N_LOCAL = 4, 10  # local refinement rounds x candidates per round
@@ -51,33 +53,6 @@ SEARCH_SEED = 20230176  # numpy default_rng seed of the random search
 SEED_POOL = range(1, 101)  # inertia-variation draws the tuning vehicles are picked from (0: evaluation)
 GUARD_FACTOR = 3.0  # IADU cap, per input u1..u4, as a multiple of NDOB-AFNTSM's on the tuning flight
 INPUTS = ("u1", "u2", "u3", "u4")
-
-
-def tuning_scenario() -> Scenario:
-    """Hold (1.5, -1, 1.5) m to 4 s; a figure-of-eight to 20 s; a step to (0, 0.5, 2.5) m held to 30 s.
-
-    psi_d = -20 deg. Disturbances: sinusoids of other amplitudes, frequencies and phases than eqs. (78)/(79)
-    to 12 s, then biases with ripple (the constant pieces test integral action / robustness).
-    """
-    x = PiecewiseSignal((Piece(0.0, 1.5), Piece(4.0, 1.5, (Sinusoid(1.0, 0.8, -3.2),)), Piece(20.0, 0.0)))
-    y = PiecewiseSignal((Piece(0.0, -1.0), Piece(4.0, -1.0, (Sinusoid(0.6, 1.6, -6.4),)), Piece(20.0, 0.5)))
-    z = PiecewiseSignal((Piece(0.0, 1.5), Piece(4.0, 1.5, (Sinusoid(0.4, 0.5, -2.0),)), Piece(20.0, 2.5)))
-    disturbance = (
-        PiecewiseSignal((Piece(0.0, 0.0, (Sinusoid(0.6, 0.9, 0.4),)), Piece(12.0, 0.6, (Sinusoid(0.2, 1.3),)))),
-        PiecewiseSignal((Piece(0.0, 0.0, (cosine(0.6, 0.6),)), Piece(12.0, -0.5, (Sinusoid(0.3, 0.7),)))),
-        PiecewiseSignal((Piece(0.0, 0.0, (Sinusoid(0.7, 1.2, 1.0),)), Piece(12.0, 0.6))),
-        PiecewiseSignal((Piece(0.0, 0.0, (Sinusoid(0.4, 0.8),)), Piece(12.0, 0.4))),
-        PiecewiseSignal((Piece(0.0, 0.0, (cosine(0.4, 0.6),)), Piece(12.0, -0.4))),
-        PiecewiseSignal((Piece(0.0, 0.0, (Sinusoid(0.4, 1.1),)), Piece(12.0, 0.3))),
-    )
-    return Scenario(
-        name="tuning",
-        description="Baseline tuning: hold, figure-of-eight, step; own disturbances; 30 s",
-        duration=30.0,
-        position=(x, y, z),
-        yaw=PiecewiseSignal.constant(math.radians(-20.0)),
-        disturbance=disturbance,
-    )
 
 
 @dataclass(frozen=True)
@@ -224,7 +199,9 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--processes", type=int, default=1)
     ap.add_argument("--only", nargs="*", default=list(SPACES))
-    ap.add_argument("--out", type=Path, default=Path(__file__).with_name("baseline_gains.json"))
+    ap.add_argument("--out", type=Path, default=Path(__file__).with_name("baseline_gains.json"), help="the winners (small, checked in)")
+    ap.add_argument("--log", type=Path, default=Path(__file__).resolve().parents[1] / "results" / "tune_baselines" / "baseline_gains_log.json",
+                    help="every candidate's row (regenerated, not checked in)")
     args = ap.parse_args()
 
     began = time.perf_counter()
@@ -253,8 +230,19 @@ def main() -> None:
         print("  IADU: " + ", ".join(f"{u} {b['iadu'][u]:.1f}" for u in INPUTS))
         print(f"  gains: {out['gains']}")
         print(table(out["rows"], 10))
-    args.out.write_text(json.dumps(_finite(report), indent=1) + "\n")
-    print(f"\nwrote {args.out} ({time.perf_counter() - began:.0f} s)")
+    args.log.parent.mkdir(parents=True, exist_ok=True)
+    args.log.write_text(json.dumps(_finite(report), indent=1) + "\n")
+    args.out.write_text(json.dumps(_finite(winners(report)), indent=1) + "\n")
+    print(f"\nwrote {args.out} and {args.log} ({time.perf_counter() - began:.0f} s)")
+
+
+def winners(report: dict[str, Any]) -> dict[str, Any]:
+    """The report without every candidate's row: the rule, the reference, the spaces and each winner."""
+    out = {k: report[k] for k in ("rule", "reference_ndob_afntsm", "spaces")}
+    out["note"] = "the winners of experiments/tune_baselines.py; every candidate's row is in its --log (regenerated by running it)"
+    out["baselines"] = {name: {"best": b["best"], "gains": b["gains"], "candidates": len(b["rows"]), "qualified": sum(r["qualified"] for r in b["rows"])}
+                        for name, b in report["baselines"].items()}  # fmt: skip
+    return out
 
 
 def table(rows: list[dict[str, Any]], top: int) -> str:

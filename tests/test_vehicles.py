@@ -49,7 +49,7 @@ def test_crazyflie_falls_and_rolls_by_the_closed_forms_of_eq6():
         mujoco.mj_step(model, data)
     j, k4 = p.inertia[0], p.drag_angular[0]
     assert data.qvel[3] == pytest.approx((u2 / k4) * (1.0 - math.exp(-k4 * 0.02 / j)), rel=1e-8)
-    assert data.qvel[3] == pytest.approx(u2 / j * 0.02, rel=1e-3)  # 564 rad/s^2 of authority at full torque / 2
+    assert data.qvel[3] == pytest.approx(u2 / j * 0.02, rel=0.011)  # 564 rad/s^2 at full torque, / 2; drag takes 0.94 %
 
 
 def test_paper_scenarios_scale_to_the_crazyflie_by_the_documented_rule():
