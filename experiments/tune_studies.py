@@ -57,6 +57,14 @@ def gains_path(controller: str, vehicle: str) -> Path:
     return ROOT / "quadctl" / "vehicles" / "gains" / vehicle / f"{controller}.toml"
 
 
+def compact_json(obj) -> str:
+    """JSON with one key a line and every list of numbers on one line (the results stay small)."""
+    import re
+
+    text = json.dumps(obj, indent=1)
+    return re.sub(r"\[\s*([-0-9.eE+,\s]*?)\s*\]", lambda m: "[" + ", ".join(x.strip() for x in m.group(1).split(",")) + "]", text) + "\n"
+
+
 def montecarlo_rate(vehicle: str, workers: int) -> dict:
     """Flights/s of `quadctl montecarlo` on the training flights (its own LocalCluster of ``workers``)."""
     from quadctl.montecarlo import run_montecarlo
@@ -98,8 +106,9 @@ def main() -> None:
                     flown += report["flights_flown"] + sum(h["flights"] for h in report["heldout"].values())
                     report.pop("storage")  # a local path
                     report.pop("gains_file", None)
-                    result_path(config).parent.mkdir(parents=True, exist_ok=True)
-                    write_atomic(result_path(config), json.dumps(report, indent=1) + "\n")
+                    if mode == "single":
+                        report.pop("pareto")  # the multi-objective study's result, not this one's
+                    write_atomic(result_path(config), compact_json(report))
                     if mode == "single":
                         gains_path(controller, vehicle).with_suffix(".json").unlink(missing_ok=True)  # the report lives in studies/
                     b = report["best"]["score"]

@@ -204,3 +204,31 @@ def test_shipped_gains_files_equal_the_recorded_studys_output(controller, vehicl
     expected = gains_toml(controller, {k: tuple(v) if isinstance(v, list) else v for k, v in best["overrides"].items()}, gains_header(config, best))
     assert ts.gains_path(controller, vehicle).read_text() == expected
     assert make_gains(controller, **load_gains_file(ts.gains_path(controller, vehicle), controller, make_gains(controller)))  # loads and checks
+
+
+def test_rank_orders_by_failures_then_mean_esi():
+    from quadctl.tuning.evaluate import Interval, Summary
+    from quadctl.tuning.rank import _ranks
+
+    def s(esi, failed=0):
+        iv = Interval(esi, 0.1, 3)
+        return Summary("x", "c", 3, failed, iv, iv, {})
+
+    assert _ranks({"a": s(0.5), "b": s(0.1, failed=1), "c": s(0.2)}) == {"c": 1, "a": 2, "b": 3}
+
+
+def test_interval_is_the_student_t_interval_of_the_mean():
+    from quadctl.tuning.evaluate import interval
+
+    iv = interval([1.0, 2.0, 3.0, float("nan")])  # nan: not counted
+    assert iv.n == 3 and iv.mean == 2.0 and iv.half_width == pytest.approx(4.302652729749464 / math.sqrt(3), rel=1e-9)  # t(0.975, 2 dof), tables
+
+
+def test_rank_command_flies_both_ways_from_the_recorded_studies(tmp_path, capsys):
+    assert main(["rank", "--vehicle", "crazyflie", "--samples", "1", "--scheduler", "serial", "--out", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    assert "Scenario crazyflie-1" in out and "Scenario crazyflie-2" in out and (tmp_path / "pareto-crazyflie.png").stat().st_size > 10_000
+    rank = json.loads((tmp_path / "rank-crazyflie.json").read_text())["ranking"]
+    for scen in ("crazyflie-1", "crazyflie-2"):  # on the Crazyflie the baselines' defaults are their study gains: the two ways agree
+        for c in ("pid", "ntsmc", "tsmc", "fgtsmc"):
+            assert rank[scen]["today"][c] == rank[scen]["one study"][c]
