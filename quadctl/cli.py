@@ -120,16 +120,18 @@ def list_entries() -> dict:
     from quadctl.plant import PLANTS
     from quadctl.scenarios import SCENARIOS
     from quadctl.stages import STAGES
+    from quadctl.vehicles import VEHICLES
 
     controllers = {name: entry.summary for name, entry in CONTROLLERS.items()}
+    vehicles = {name: v.summary for name, v in VEHICLES.items()}
     scenarios = {name: factory().description for name, factory in SCENARIOS.items()}
     plants = [name for name, _ in PLANTS.items()]
     stages = {name: f"{cls.kind} stage: {(cls.__doc__ or cls.__name__).strip().splitlines()[0]}" for name, cls in STAGES.items()}
     faults = {name: f"{', '.join(type(f).__name__ for f in fs)} on the {plant} plant" for name, (fs, plant) in FAULT_CASES.items()}
-    problems = {f"{reg.kind} {p.name}": f"{p.target}: {p.error}" for reg in (CONTROLLERS, SCENARIOS, PLANTS, STAGES) for p in reg.problems.values()}
+    problems = {f"{reg.kind} {p.name}": f"{p.target}: {p.error}" for reg in (CONTROLLERS, VEHICLES, SCENARIOS, PLANTS, STAGES) for p in reg.problems.values()}
     from quadctl.plant import limits_report
 
-    return {"controllers": controllers, "scenarios": scenarios, "plants": plants, "stages": stages, "fault_cases": faults,
+    return {"controllers": controllers, "vehicles": vehicles, "scenarios": scenarios, "plants": plants, "stages": stages, "fault_cases": faults,
             "limits": limits_report(), "entry_point_problems": problems}  # fmt: skip
 
 
@@ -151,7 +153,7 @@ def cmd_list(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(entries))
         return 0
-    sections = (("controllers", "controllers (quadctl fly --controller NAME):"), ("scenarios", "scenarios (--scenario NAME, or a .toml file):"),
+    sections = (("controllers", "controllers (quadctl fly --controller NAME):"), ("vehicles", "vehicles (--vehicle NAME):"), ("scenarios", "scenarios (--scenario NAME, or a .toml file):"),
                 ("stages", "stages (--stage NAME:param=value,...):"), ("fault_cases", "fault cases (quadctl fly --fault NAME):"))  # fmt: skip
     for key, title in sections:
         print(title)

@@ -17,7 +17,7 @@ from quadctl.controllers import BUILTIN_CONTROLLERS, make_gains
 from quadctl.errors import ConfigError
 from quadctl.gains import load_gains_file
 from quadctl.runner import nominal_params
-from quadctl.tuning.conditions import Conditions, heldout_conditions, training_conditions
+from quadctl.tuning.conditions import heldout_conditions, training_conditions
 from quadctl.tuning.flights import FlightPool
 from quadctl.tuning.gainsfile import gains_toml
 from quadctl.tuning.objective import Objective, Score, score

@@ -81,7 +81,6 @@ def round_significant(x: float, digits: int = SIGNIFICANT_DIGITS) -> float:
 def overrides_from_factors(controller: str, knobs: SearchSpace, factors: Mapping[str, float], vehicle: str) -> dict[str, Any]:
     """The dotted gain overrides of one point of the space (``factors`` by knob name) for ``vehicle``."""
     from quadctl.controllers import controller_entry
-    from quadctl.gains import with_overrides  # noqa: F401 - the overrides are checked by make_gains later
 
     defaults = controller_entry(controller).gains_type()
     ratio = _inertia_ratio(vehicle) if any(k.per_inertia for k in knobs) else (1.0, 1.0, 1.0)
