@@ -21,7 +21,7 @@ from quadctl.tuning.conditions import heldout_conditions, training_conditions
 from quadctl.tuning.flights import FlightPool
 from quadctl.tuning.gainsfile import gains_toml
 from quadctl.tuning.objective import Objective, Score, score
-from quadctl.tuning.space import Knob, derive_space, overrides_from_factors, round_significant, space_for
+from quadctl.tuning.space import Knob, derive_space, overrides_from_factors, round_significant, space_for, space_of
 from quadctl.tuning.study import Candidate, StudyConfig, StudyOutcome, run_study
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -45,10 +45,9 @@ def test_space_is_derived_from_the_positive_float_fields_of_a_gains_dataclass():
     class Declared(_Gains):
         tuning_space = (Knob("k", 0.5, 2.0),)
 
-    from quadctl.controllers import register
-
-    register("test-declared", Declared, "a test controller")(type("C", (), {}))
-    assert space_for("test-declared") == (Knob("k", 0.5, 2.0),)
+    assert space_of("a-user-controller", Declared) == (Knob("k", 0.5, 2.0),)  # a controller's own ranges win
+    assert space_of("a-user-controller", _Gains) == derive_space(_Gains)
+    assert space_of("tsmc", _Gains) == space_for("tsmc")  # a registered space comes before deriving
     with pytest.raises(ConfigError, match="low < high"):
         Knob("k", 2.0, 1.0)
 
@@ -139,10 +138,12 @@ def test_flights_on_a_local_dask_cluster_equal_the_serial_ones():
     serial = FlightPool("serial").rows(jobs)
     with FlightPool("local", n_workers=2) as pool:
         parallel = pool.rows(jobs)
+    def comparable(row):  # NaN (no failure time) compares equal to NaN here; wall_s is the one nondeterministic column
+        return {k: "nan" if isinstance(v, float) and math.isnan(v) else v for k, v in row.items() if k != "wall_s"}
+
+    assert len(serial) == len(parallel) == 2
     for a, b in zip(serial, parallel):
-        a, b = dict(a), dict(b)
-        a.pop("wall_s"), b.pop("wall_s")
-        assert a == b
+        assert a["status"] == "ok" and comparable(a) == comparable(b)
 
 
 def test_the_winner_is_a_gains_file_fly_reads(tmp_path, capsys):

@@ -63,9 +63,14 @@ def derive_space(gains_type: type) -> SearchSpace:
 
 
 def space_for(controller: str) -> SearchSpace:
+    """The search space of a registered controller (see the module docstring for the order)."""
     from quadctl.controllers import controller_entry
 
-    gains_type = controller_entry(controller).gains_type
+    return space_of(controller, controller_entry(controller).gains_type)
+
+
+def space_of(controller: str, gains_type: type) -> SearchSpace:
+    """The space of ``controller`` whose gains are ``gains_type``: declared, registered, or derived."""
     declared = getattr(gains_type, "tuning_space", None)
     if declared is not None:
         return tuple(declared)
