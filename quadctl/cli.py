@@ -21,6 +21,7 @@ class _Parser(argparse.ArgumentParser):
 
 def _add_flight_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--plant", default="mujoco", help="a registered plant: mujoco (default), rotors, analytic (eq. (6)), newton-euler, or a user's (quadctl list)")
+    p.add_argument("--vehicle", default="paper", help="a registered vehicle: paper (default, the 1.5 kg frame) or crazyflie (docs/vehicles.md)")
     p.add_argument("--start", default="origin", help="origin (default: at rest at 0) or reference (at rest on the first reference point)")
     p.add_argument("--seed", type=int, default=0, help="seed of the inertia draw (default 0)")
     p.add_argument("--inertia-variation", type=float, default=0.3, help="per-axis uniform inertia variation (default 0.3, the paper's 30%%)")
@@ -88,6 +89,9 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--no-parallel", action="store_true", help="skip the parallel-efficiency measurement")
     bench.add_argument("--no-cold-start", action="store_true", help="skip the cold-start measurement")
     _add_view_parser(sub)
+    from quadctl.tuning.cli import register as register_tuning
+
+    register_tuning(sub, COMMANDS)  # quadctl tune, quadctl rank
     return parser
 
 
@@ -118,16 +122,18 @@ def list_entries() -> dict:
     from quadctl.plant import PLANTS
     from quadctl.scenarios import SCENARIOS
     from quadctl.stages import STAGES
+    from quadctl.vehicles import VEHICLES
 
     controllers = {name: entry.summary for name, entry in CONTROLLERS.items()}
+    vehicles = {name: v.summary for name, v in VEHICLES.items()}
     scenarios = {name: factory().description for name, factory in SCENARIOS.items()}
     plants = [name for name, _ in PLANTS.items()]
     stages = {name: f"{cls.kind} stage: {(cls.__doc__ or cls.__name__).strip().splitlines()[0]}" for name, cls in STAGES.items()}
     faults = {name: f"{', '.join(type(f).__name__ for f in fs)} on the {plant} plant" for name, (fs, plant) in FAULT_CASES.items()}
-    problems = {f"{reg.kind} {p.name}": f"{p.target}: {p.error}" for reg in (CONTROLLERS, SCENARIOS, PLANTS, STAGES) for p in reg.problems.values()}
+    problems = {f"{reg.kind} {p.name}": f"{p.target}: {p.error}" for reg in (CONTROLLERS, VEHICLES, SCENARIOS, PLANTS, STAGES) for p in reg.problems.values()}
     from quadctl.plant import limits_report
 
-    return {"controllers": controllers, "scenarios": scenarios, "plants": plants, "stages": stages, "fault_cases": faults,
+    return {"controllers": controllers, "vehicles": vehicles, "scenarios": scenarios, "plants": plants, "stages": stages, "fault_cases": faults,
             "limits": limits_report(), "entry_point_problems": problems}  # fmt: skip
 
 
@@ -149,7 +155,7 @@ def cmd_list(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(entries))
         return 0
-    sections = (("controllers", "controllers (quadctl fly --controller NAME):"), ("scenarios", "scenarios (--scenario NAME, or a .toml file):"),
+    sections = (("controllers", "controllers (quadctl fly --controller NAME):"), ("vehicles", "vehicles (--vehicle NAME):"), ("scenarios", "scenarios (--scenario NAME, or a .toml file):"),
                 ("stages", "stages (--stage NAME:param=value,...):"), ("fault_cases", "fault cases (quadctl fly --fault NAME):"))  # fmt: skip
     for key, title in sections:
         print(title)
@@ -172,6 +178,7 @@ def _flight_kwargs(args: argparse.Namespace) -> dict:
 
     kwargs = dict(
         plant=args.plant,
+        vehicle=args.vehicle,
         start=args.start,
         seed=args.seed,
         inertia_variation=args.inertia_variation,
