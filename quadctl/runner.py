@@ -15,10 +15,11 @@ import numpy as np
 import quadctl
 from quadctl.controllers import Controller, make_controller, make_gains
 from quadctl.errors import ConfigError, UnknownNameError, require
+from quadctl.flight.jit import start_numba
 from quadctl.flight.loop import run_pipeline
-from quadctl.flight.record import APPLIED_AT, COMMAND_AT, MEASURED_AT, STATE_AT
+from quadctl.flight.record import APPLIED_AT, COMMAND_AT, MEASURED_AT, STATE_AT, flight_bytes
 from quadctl.gains import gains_dict
-from quadctl.model import PAPER_TIMESTEP, build_model, perturbed_params
+from quadctl.model import PAPER_TIMESTEP, build_model, model_path, perturbed_params
 from quadctl.params import VehicleParams
 from quadctl.plant import make_plant
 from quadctl.result import FlightResult
@@ -40,9 +41,30 @@ class DivergenceLimits:
     max_tilt: float = 1.5  # rad (86 deg), |phi| or |theta|: beyond it eq. (2) and eq. (8) break down
 
 
+_NOMINAL: dict[tuple[str, int], VehicleParams] = {}
+
+
 def nominal_params() -> VehicleParams:
-    """The vehicle of models/quadrotor.xml, the controllers' model of the plant."""
-    return build_model("body")[1]
+    """The vehicle of models/quadrotor.xml, the controllers' model of the plant (read once per version
+    of the file: VehicleParams is immutable)."""
+    path = model_path("body")
+    key = (str(path), path.stat().st_mtime_ns)
+    if key not in _NOMINAL:
+        _NOMINAL[key] = build_model("body")[1]
+    return _NOMINAL[key]
+
+
+def kept_signals(spec: Sequence[Any], names: Sequence[str] | None) -> np.ndarray:
+    """The indices into ``spec`` (a controller's signals) of ``names``, in the controller's order; all if None."""
+    if names is None:
+        return np.arange(len(spec), dtype=np.int64)
+    if isinstance(names, str):
+        raise ConfigError(f"record_signals must be a sequence of signal names, got the string {names!r}")
+    known = [s.name for s in spec]
+    unknown = [n for n in names if n not in known]
+    if unknown:
+        raise ConfigError(f"record_signals: unknown signal {unknown[0]!r}; this controller's signals: {', '.join(known) or '(none)'}")
+    return np.array([i for i, name in enumerate(known) if name in set(names)], dtype=np.int64)
 
 
 def vehicle_for_flight(nominal: VehicleParams, *, inertia_variation: float, mass_variation: float, seed: int) -> VehicleParams:
@@ -75,6 +97,8 @@ def fly(
     limits: DivergenceLimits = DivergenceLimits(),
     python_loop: bool = False,
     duration: float | None = None,
+    record_every: int = 1,
+    record_signals: Sequence[str] | None = None,
 ) -> FlightResult:
     """Fly once and return the :class:`FlightResult` (status "diverged" keeps the partial flight).
 
@@ -93,7 +117,10 @@ def fly(
     The loop runs compiled where every part declares a kernel, else in Python (``info["loop"]`` says
     which and why); ``python_loop`` asks for the Python loop anyway (the same numbers, for checking).
     ``duration`` (s) flies the scenario shorter or longer than its own duration (its signals go on).
-    A flight whose record would exceed :data:`MAX_FLIGHT_BYTES` is refused before it starts.
+    ``record_every`` keeps every n-th control step (steps 0, n, 2n, ...; the result's ``dt`` is n
+    control steps), ``record_signals`` only the controller signals of those names (default: all; ``()``:
+    none): for long flights. The flight's memory (:func:`quadctl.flight.record.flight_bytes`, in
+    ``info["memory_bytes"]``) is known before it starts; above :data:`MAX_FLIGHT_BYTES` it is refused.
     """
     if start not in STARTS:
         raise UnknownNameError("start", start, STARTS)
@@ -109,16 +136,13 @@ def fly(
     require(math.isfinite(disturbance_scale) and disturbance_scale >= 0.0, "disturbance_scale", ">= 0 and finite", disturbance_scale)
     require(math.isfinite(disturbance_time_shift), "disturbance_time_shift", "finite", disturbance_time_shift)
     require(len(start_offset) == 6 and all(math.isfinite(v) for v in start_offset), "start_offset", "6 finite values", start_offset)
-    steps = math.ceil(scen.duration / control_dt - 1e-9)
-    need = steps * (8 * (MEASURED_AT + 12 + 64 + 12) + 8 * 6 * substeps)  # record (signals: up to 64), references, disturbances
-    require(need <= MAX_FLIGHT_BYTES, "flight size (duration / control_dt steps)", f"<= {MAX_FLIGHT_BYTES / 2**30:g} GiB of record, i.e. at most about {MAX_FLIGHT_BYTES // max(need // steps, 1):,} control steps", f"{steps:,} steps ({need / 2**30:.2f} GiB)")
+    require(isinstance(record_every, (int, np.integer)) and not isinstance(record_every, bool) and record_every >= 1, "record_every", "a whole number >= 1", record_every)
     pipeline = [*scen.world, *((sensor_noise,) if sensor_noise.any else ()), *faults, *stages]
     for stage in pipeline:
         if not isinstance(stage, Stage) or getattr(stage, "kind", None) not in KINDS:
             raise ConfigError(f"stages must be SensorStage or ActuatorStage instances (quadctl.stages), got {stage!r}")
+    start_numba()
     nominal = nominal_params()
-    vehicle = vehicle_for_flight(nominal, inertia_variation=inertia_variation, mass_variation=mass_variation, seed=seed)
-    sim = make_plant(plant, params=vehicle, timestep=physics_dt)
     if isinstance(controller, Controller):
         if gains is not None or set_gains:
             raise ConfigError("gains and set_gains apply to a controller flown by name; this one was built already")
@@ -126,13 +150,23 @@ def fly(
     else:
         flown_gains = make_gains(controller, gains, **dict(set_gains or {}))
         ctrl = make_controller(controller, params=nominal, dt=control_dt, gains=flown_gains)
+    kept = kept_signals(ctrl.signal_spec, record_signals)
+    n = math.ceil(scen.duration / control_dt - 1e-9)  # samples on [0, T); 0.009 s does not divide 40 or 70 s
+    sensed = any(stage.kind == "sensor" for stage in pipeline)
+    need = flight_bytes(n, substeps, every=record_every, sensors=sensed, signals=len(kept),
+                        disturbance_columns=12 if any(stage.kind == "environment" for stage in pipeline) else 6)  # fmt: skip
+    require(need <= MAX_FLIGHT_BYTES, "flight memory (duration / control_dt steps, record_every, record_signals)",
+            f"<= {MAX_FLIGHT_BYTES / 2**30:g} GiB, i.e. at most about {MAX_FLIGHT_BYTES // max(need // max(n, 1), 1):,} control steps as recorded", f"{n:,} steps ({need / 2**30:.2f} GiB)")  # fmt: skip
+    vehicle = vehicle_for_flight(nominal, inertia_variation=inertia_variation, mass_variation=mass_variation, seed=seed)
+    sim = make_plant(plant, params=vehicle, timestep=physics_dt)
     ctrl.reset()
 
-    n = math.ceil(scen.duration / control_dt - 1e-9)  # samples on [0, T); 0.009 s does not divide 40 or 70 s
     t_ctrl = np.arange(n) * control_dt
     ref_array = scen.reference(t_ctrl)
-    t_phys = np.arange(n * substeps) * physics_dt
-    dist = disturbance_scale * scen.disturbances(t_phys + disturbance_time_shift)
+    t_phys = t_ctrl if substeps == 1 and control_dt == physics_dt else np.arange(n * substeps) * physics_dt
+    dist = scen.disturbances(t_phys + disturbance_time_shift if disturbance_time_shift else t_phys)
+    if disturbance_scale != 1.0:
+        dist *= disturbance_scale
 
     r0 = Reference(*ref_array[0].tolist())
     pose = (0.0,) * 6 if start == "origin" else (r0.x, r0.y, r0.z, 0.0, 0.0, r0.psi)
@@ -149,30 +183,32 @@ def fly(
             group.append((stage, *stage.prepare(context)))
     sensors, actuators = prepared["sensor"], prepared["actuator"]
     events = [entry for entry in prepared["environment"] if entry[0].in_step]  # they act in every step too
+    del t_phys  # the physics times served the disturbances: not kept while the record is
 
     began, cpu_began = wallclock.perf_counter(), wallclock.process_time()
     out = run_pipeline(plant=sim, controller=ctrl, sensors=sensors, actuators=actuators, events=events, refs=ref_array, dist=dist, steps=n,
                        substeps=substeps, control_dt=control_dt, max_position_error=limits.max_position_error, max_tilt=limits.max_tilt,
-                       python=python_loop)  # fmt: skip
-    record, m = out.record, out.samples
+                       python=python_loop, every=record_every, kept_signals=kept)  # fmt: skip
+    record, m, rows, every = out.record[: out.rows], out.samples, out.rows, record_every
     signals_at = MEASURED_AT + (12 if sensors else 0)
     wall = wallclock.perf_counter() - began - out.compile_s  # the loop and its result buffers, without compiling
     cpu = wallclock.process_time() - cpu_began  # in this process's CPU time (blind to other processes' load)
 
+    # The result's arrays are views of the record and of the flight's inputs: one copy of each number.
     return FlightResult(
         controller=ctrl.name or type(ctrl).__name__,
         scenario=scen.name,
         plant=plant,
-        dt=control_dt,
-        time=t_ctrl[:m].copy(),
-        references=ref_array[:m].copy(),
-        disturbances=dist[: m * substeps : substeps, :6].copy(),
-        states=np.ascontiguousarray(record[:m, STATE_AT : STATE_AT + 12]),
-        commands=np.ascontiguousarray(record[:m, COMMAND_AT : COMMAND_AT + 4]),
-        applied=np.ascontiguousarray(record[:m, APPLIED_AT : APPLIED_AT + 4]),
-        signals=np.ascontiguousarray(record[:m, signals_at:]),
-        measured=np.ascontiguousarray(record[:m, MEASURED_AT : MEASURED_AT + 12]) if sensors else None,
-        signal_spec=tuple(ctrl.signal_spec),
+        dt=control_dt * every,
+        time=t_ctrl[:m:every],
+        references=ref_array[:m:every],
+        disturbances=dist[: m * substeps : substeps * every, :6],
+        states=record[:, STATE_AT : STATE_AT + 12],
+        commands=record[:, COMMAND_AT : COMMAND_AT + 4],
+        applied=record[:, APPLIED_AT : APPLIED_AT + 4],
+        signals=record[:, signals_at:],
+        measured=record[:, MEASURED_AT : MEASURED_AT + 12] if sensors else None,
+        signal_spec=tuple(ctrl.signal_spec[i] for i in kept),
         status="ok" if out.failure is None else "diverged",
         failure=out.failure,
         info={
@@ -190,6 +226,8 @@ def fly(
             "loop": {"compiled": out.compiled, "whole_flight": out.whole_flight, "python_parts": out.python_parts},
             "physics_dt": physics_dt,
             "control_dt": control_dt,
+            "record_every": every,
+            "memory_bytes": need,
             "vehicle": _plain(dataclasses.asdict(vehicle)),
             "nominal": _plain(dataclasses.asdict(nominal)),
             "steady_windows": [list(w) for w in scen.steady_windows()],

@@ -20,7 +20,7 @@ import numpy as np
 
 from quadctl.controllers.base import CompiledController, Controller
 from quadctl.errors import ConfigError, SimulationError
-from quadctl.flight.record import LIMITS, MEASURED_AT, failure_dict, failure_of
+from quadctl.flight.record import LIMITS, MEASURED_AT, failure_dict, failure_of, record_rows, record_width
 from quadctl.flight.step import PHYSICS_FAILED, StepParts, StepShape, compiled_step, python_loop, python_step
 from quadctl.layout import pack
 from quadctl.plant.base import Plant, point_torque
@@ -33,14 +33,20 @@ LOG = logging.getLogger("quadctl")
 
 @dataclass
 class LoopOutcome:
-    record: np.ndarray
-    samples: int  # rows flown (a diverged flight keeps the rows before its failure)
+    record: np.ndarray  # the kept rows: control steps 0, every, 2 every, ...
+    samples: int  # control steps flown (a diverged flight keeps the rows before its failure)
     failure: dict[str, Any] | None
     compiled: bool
     python_parts: list[str] = field(default_factory=list)  # why the step ran in Python
     compile_s: float = 0.0  # numba compiling the step and loop for this combination, or loading them from its cache
     loop_s: float = 0.0  # the loop without compile_s
     whole_flight: bool = False  # the whole flight, physics included, ran as one compiled loop
+    every: int = 1  # the record keeps every ``every``-th control step
+
+    @property
+    def rows(self) -> int:
+        """Rows of ``record`` flown: the kept control steps before the failure (all, if none)."""
+        return record_rows(self.samples, self.every)
 
 
 def _plant_part(plant: Plant, why: list[str]) -> tuple[tuple[Any, ...], tuple[np.ndarray, ...], Any, Any]:
@@ -79,13 +85,14 @@ def point_force_accelerations(d: np.ndarray, plant: Plant) -> np.ndarray:
     return out
 
 
-def _controller_part(ctrl: Controller, refs: np.ndarray, why: list[str]) -> tuple[Any, Any, np.ndarray, np.ndarray, int, bool]:
-    """(controller, signals, mem, par, signal start, compiled)."""
+def _controller_part(ctrl: Controller, refs: np.ndarray, kept: np.ndarray, why: list[str]) -> tuple[Any, Any, np.ndarray, np.ndarray, int, bool]:
+    """(controller, signals, mem, par, signal start, compiled); ``kept``: the indices of the signals recorded."""
     if isinstance(ctrl, CompiledController) and type(ctrl).python_only is None:
         return type(ctrl).kernel, None, ctrl.mem, ctrl.par, ctrl.signal_start, True
     why.append(f"controller: {type(ctrl).python_only or f'{type(ctrl).__name__} is a Python controller (no kernel)'}")
     references = [_new_tuple(Reference, row) for row in refs.tolist()]
-    update, signals, count = ctrl.update, ctrl.signals, len(ctrl.signal_spec)
+    update, signals, count, picked = ctrl.update, ctrl.signals, len(ctrl.signal_spec), kept.tolist()
+    every_signal = picked == list(range(count))
 
     def control_py(k: int, t: float, x: np.ndarray, u: np.ndarray) -> None:
         u[:] = update(t, _new_tuple(State, x.tolist()), references[k])
@@ -94,7 +101,7 @@ def _controller_part(ctrl: Controller, refs: np.ndarray, why: list[str]) -> tupl
         values = signals()
         if len(values) != count:
             raise ConfigError(f"controller {ctrl.name or type(ctrl).__name__}: signals() returned {len(values)} values for {count} declared signals")
-        out[:count] = values
+        out[: len(picked)] = values if every_signal else [values[i] for i in picked]
 
     return control_py, signals_py, np.zeros(1), np.zeros(1), 0, False
 
@@ -124,28 +131,32 @@ def run_pipeline(
     max_position_error: float,
     max_tilt: float,
     python: bool = False,
+    every: int = 1,
+    kept_signals: np.ndarray | None = None,
 ) -> LoopOutcome:
     """Fly ``steps`` control steps; ``sensors`` and ``actuators``: (stage, mem, par), prepared for this
     flight. ``python``: run the step as Python even where every part is compiled (same numbers, slower;
-    for checking a kernel against its Python path)."""
+    for checking a kernel against its Python path). The record keeps control steps 0, ``every``,
+    2 ``every``, ... and of the controller's signals those at ``kept_signals`` (default: all)."""
     why: list[str] = ["asked for the Python loop"] if python else []
+    kept = np.arange(len(controller.signal_spec), dtype=np.int64) if kept_signals is None else np.asarray(kept_signals, dtype=np.int64)
     (measure, actuate, disturb, applied), arrays, physics, physics_arg = _plant_part(plant, why)
-    ctrl_fn, signals_fn, cm, cp, signal_start, ctrl_compiled = _controller_part(controller, refs, why)
+    ctrl_fn, signals_fn, cm, cp, signal_start, ctrl_compiled = _controller_part(controller, refs, kept, why)
     sensor_fns = tuple(_stage_part(s, why) for s, _, _ in sensors)
     actuator_fns = tuple(_stage_part(a, why) for a, _, _ in actuators)
     event_fns = tuple(_stage_part(e, why) for e, _, _ in events)
     shape = StepShape(len(sensors), len(actuators), len(arrays), ctrl_compiled, len(events))
     parts = StepParts(shape, measure, actuate, disturb, applied, ctrl_fn, signals_fn, sensor_fns, actuator_fns, physics if not why else None, event_fns)
 
-    n_signals = len(controller.signal_spec)
-    signals_at = MEASURED_AT + (12 if sensors else 0)
-    record = np.zeros((steps, signals_at + n_signals))
+    signals_at = record_width(bool(sensors), 0)
+    width = record_width(bool(sensors), len(kept))
+    record, scratch = np.zeros((record_rows(steps, every), width)), np.zeros(width)
     values = {"max_position_error": max_position_error, "max_tilt": max_tilt, "substeps": substeps, "control_dt": control_dt,
-              "measured_at": MEASURED_AT, "signals_at": signals_at, "signals_from": signal_start, "signals_count": n_signals}  # fmt: skip
+              "measured_at": MEASURED_AT, "signals_at": signals_at, "signals_from": signal_start}  # fmt: skip
     for c, lo, hi in zip(COMMAND_FIELDS, plant.params.limits.lower(), plant.params.limits.upper()):
         values[f"lower_{c}"], values[f"upper_{c}"] = lo, hi
     limits = pack(LIMITS, values)
-    args = (record, refs, dist, limits, *arrays, cm, cp, np.zeros(12), np.zeros(4), np.zeros(4), np.zeros(dist.shape[1]))
+    args = (refs, dist, limits, *arrays, cm, cp, kept, np.zeros(12), np.zeros(4), np.zeros(4), np.zeros(dist.shape[1]))
     args += tuple(a for _, mem, par in (*sensors, *actuators, *events) for a in (mem, par))
 
     errors: list[SimulationError] = []  # raised by a Python physics step
@@ -165,34 +176,44 @@ def run_pipeline(
         step, compiled_loop, new = compiled_step(parts)
         if new:  # not in numba's disk cache yet: say so before the wait, once
             LOG.info("compiling the flight's step for this combination of parts once (numba, ~2-20 s; cached on disk afterwards)")
-        compile_s += _compile_now(step, (0, *args))
+        compile_s += _compile_now(step, (0, scratch, *args))
         if compiled_loop is None:
             python_parts.append(f"physics: {type(plant).__name__} declares no physics kernel (its step() runs in Python)")
             loop = python_loop(dataclasses.replace(parts, physics=physics_py), step)
         else:
             loop = compiled_loop
-            compile_s += _compile_now(loop, (steps, substeps, physics_arg, *args))
+            compile_s += _compile_now(loop, (steps, substeps, every, physics_arg, record, scratch, *args))
     began = wallclock.perf_counter()
-    samples, code = loop(steps, substeps, physics_arg, *args)
+    samples, code = loop(steps, substeps, every, physics_arg, record, scratch, *args)
     loop_s = wallclock.perf_counter() - began
     failure = None
     if code >= PHYSICS_FAILED:
         failure = errors[-1] if errors else plant.physics_error(code - PHYSICS_FAILED)
     elif code:
         failure = failure_of(code, samples * control_dt, plant.time(), max_position_error, max_tilt)
-    return LoopOutcome(record, samples, None if failure is None else failure_dict(failure), not why, python_parts, compile_s, loop_s, not python_parts)
+    return LoopOutcome(record, samples, None if failure is None else failure_dict(failure), not why, python_parts, compile_s, loop_s, not python_parts, every)
+
+
+_READY: set[tuple[int, tuple[bytes, ...]]] = set()  # (dispatcher, argument fingerprints) compiled or loaded in this process
 
 
 def _compile_now(dispatcher: Any, args: tuple) -> float:
     """Compile (or load from numba's cache) ``dispatcher`` for ``args`` now, so a flight's time does not
-    include it: the seconds it took (0 if it was ready)."""
+    include it: the seconds it took (0 if it was ready). The argument types are told apart by numba's
+    own fingerprints (what its dispatcher matches calls by; microseconds, where typing every argument
+    takes a millisecond a flight)."""
+    from numba._dispatcher import compute_fingerprint
+
+    key = (id(dispatcher), tuple(compute_fingerprint(a) for a in args))
+    if key in _READY:
+        return 0.0
     import numba
 
     signature = tuple(numba.typeof(a) for a in args)
-    if signature in dispatcher.overloads or any(tuple(s) == signature for s in dispatcher.signatures):
-        return 0.0
     began = wallclock.perf_counter()
-    dispatcher.compile(signature)
+    if not (signature in dispatcher.overloads or any(tuple(s) == signature for s in dispatcher.signatures)):
+        dispatcher.compile(signature)
+    _READY.add(key)
     return wallclock.perf_counter() - began
 
 

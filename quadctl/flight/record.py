@@ -20,9 +20,33 @@ RECORD = index_layout("Record", STATE_FIELDS + COMMAND_FIELDS + tuple(f"applied_
 STATE_AT, COMMAND_AT, APPLIED_AT, MEASURED_AT = RECORD.x, RECORD.u1, RECORD.applied_u1, len(RECORD)
 LIMITS = index_layout(
     "FlightLimits",
-    ("max_position_error", "max_tilt", "substeps", "control_dt", "measured_at", "signals_at", "signals_from", "signals_count",
+    ("max_position_error", "max_tilt", "substeps", "control_dt", "measured_at", "signals_at", "signals_from",
      *(f"lower_{c}" for c in COMMAND_FIELDS), *(f"upper_{c}" for c in COMMAND_FIELDS)),
 )
+
+
+def record_width(sensors: bool, signals: int) -> int:
+    """Columns of a record row: :data:`RECORD`, the measured state with sensor stages, the kept signals."""
+    return MEASURED_AT + (12 if sensors else 0) + signals
+
+
+def record_rows(steps: int, every: int) -> int:
+    """Rows of the record of ``steps`` control steps keeping every ``every``-th (steps 0, every, ...)."""
+    return -(-steps // every)
+
+
+def flight_bytes(steps: int, substeps: int, *, every: int = 1, sensors: bool = False, signals: int, disturbance_columns: int = 6) -> int:
+    """The most bytes of arrays a flight holds at once (what :func:`quadctl.runner.fly` allocates for
+    ``steps`` control steps of ``substeps`` physics steps): the references (12 a step), the control
+    times and the disturbance rows (one a physics step), with either the physics times (set-up, when a
+    control step holds several physics steps; freed before the loop) or the record (its kept rows and
+    a scratch row; the loop). The result's arrays are views of these, so a finished flight keeps the
+    same less the scratch row."""
+    record = (record_rows(steps, every) + 1) * record_width(sensors, signals)
+    physics_times = steps * substeps if substeps > 1 else 0  # one physics step a control step: the control times serve
+    return 8 * (steps * (len(REFERENCE) + 1) + steps * substeps * disturbance_columns + max(record, physics_times))
+
+
 #: Codes 1-3 of :func:`divergence_code`; NAN_COMMAND + i: command U_i is NaN.
 NOT_FINITE, POSITION, TILT, NAN_COMMAND = 1, 2, 3, 10
 
@@ -59,4 +83,4 @@ def failure_dict(exc: SimulationError) -> dict[str, Any]:
     return {"time": exc.time, "quantity": exc.quantity, "message": str(exc)}
 
 
-__all__ = ["RECORD", "LIMITS", "STATE_AT", "COMMAND_AT", "APPLIED_AT", "MEASURED_AT", "divergence_code", "failure_of", "failure_dict", "NAN_COMMAND"]
+__all__ = ["flight_bytes", "record_width", "record_rows", "RECORD", "LIMITS", "STATE_AT", "COMMAND_AT", "APPLIED_AT", "MEASURED_AT", "divergence_code", "failure_of", "failure_dict", "NAN_COMMAND"]

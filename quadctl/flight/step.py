@@ -1,10 +1,12 @@
 """One control step of the flight pipeline, written once, run compiled or in Python.
 
-The step does, in this order: record the last step's applied command; read the true state out of the
-plant; check it against the divergence limits; copy it to the measurement and run the sensor stages
-on it; run the controller; record its command and signals; run the actuator stages on a copy of the
+The step does, in this order: read the true state out of the plant into the step's record row;
+check it against the divergence limits; copy it to the measurement and run the sensor stages on it;
+run the controller; record its command and the kept signals; run the actuator stages on a copy of the
 command; clamp it to the vehicle's limits (eq. (76)); hand it and the environment's disturbance to the
-plant. The physics step itself is the plant's ``step()``, called by :mod:`quadctl.flight.loop`.
+plant. :func:`loop_source` then runs the plant's physics step(s) and records the command they applied.
+The row is the record's next row on the control steps the record keeps (every ``every``-th), a
+scratch row on the others.
 
 :func:`step_source` writes that order as the source of one function for a given combination of parts
 (how many stages, which parts are compiled). Where every part is compiled, the function is compiled
@@ -62,7 +64,7 @@ def step_source(shape: StepShape, *, decorate: str = "") -> str:
     """The Python source of ``control_step`` for ``shape`` (``decorate``: a line before the ``def``)."""
     L = LIMITS
     pa = [f"pa{i}" for i in range(shape.plant_arrays)]
-    args = ["k", "record", "refs", "dist", "limits", *pa, "cm", "cp", "x", "ua", "uc", "dz", *_stage_args(shape)]
+    args = _step_args(shape)
     measured = "x" if shape.sensors else "s"
     command = "ua" if shape.actuators else "u"
     lines = [
@@ -70,9 +72,6 @@ def step_source(shape: StepShape, *, decorate: str = "") -> str:
         f"def control_step({', '.join(args)}):",
         f"    pa = ({', '.join(pa)}{',' if len(pa) == 1 else ''})",
         f"    t = k * limits[{L.control_dt}]",
-        "    if k > 0:",
-        f"        applied(pa, record[k - 1, {APPLIED_AT}:{APPLIED_AT + 4}])",
-        "    row = record[k]",
         f"    s = row[{STATE_AT}:{STATE_AT + 12}]",
         "    measure(pa, s)",
         "    r = refs[k]",
@@ -89,8 +88,8 @@ def step_source(shape: StepShape, *, decorate: str = "") -> str:
         lines += [
             f"    controller(cm, cp, {measured}, r, u)",
             f"    at, start = int(limits[{L.signals_at}]), int(limits[{L.signals_from}])",
-            f"    for i in range(int(limits[{L.signals_count}])):",
-            "        row[at + i] = cm[start + i]",
+            "    for i in range(kept.shape[0]):  # the kept signals (all, unless the flight keeps fewer)",
+            "        row[at + i] = cm[start + kept[i]]",
         ]
     else:
         lines += [f"    controller(k, t, {measured}, u)", f"    signals(row[int(limits[{L.signals_at}]):])"]
@@ -112,16 +111,26 @@ def step_source(shape: StepShape, *, decorate: str = "") -> str:
 PHYSICS_FAILED = 100
 
 
-def loop_source(shape: StepShape, *, decorate: str = "") -> str:
-    """The source of ``flight_loop``: every control step (``control_step``), then the physics step(s),
-    each held step with its own disturbance row; returns (samples flown, 0 or the stopping code)."""
+def _step_args(shape: StepShape) -> list[str]:
     pa = [f"pa{i}" for i in range(shape.plant_arrays)]
-    step_args = ["k", "record", "refs", "dist", "limits", *pa, "cm", "cp", "x", "ua", "uc", "dz", *_stage_args(shape)]
+    return ["k", "row", "refs", "dist", "limits", *pa, "cm", "cp", "kept", "x", "ua", "uc", "dz", *_stage_args(shape)]
+
+
+def loop_source(shape: StepShape, *, decorate: str = "") -> str:
+    """The source of ``flight_loop``: every control step (``control_step``) on its record row (row
+    k // every of ``record`` when k is a multiple of ``every``, else ``scratch``), then the physics
+    step(s), each held step with its own disturbance row, then the command they applied into the row;
+    returns (control steps flown, 0 or the stopping code)."""
+    pa = [f"pa{i}" for i in range(shape.plant_arrays)]
+    step_args = _step_args(shape)
     lines = [
         *([decorate] if decorate else []),
-        f"def flight_loop(n, substeps, physics_arg, {', '.join(step_args[1:])}):",
+        f"def flight_loop(n, substeps, every, physics_arg, record, scratch, {', '.join(step_args[2:])}):",
         f"    pa = ({', '.join(pa)}{',' if len(pa) == 1 else ''})",
         "    for k in range(n):",
+        "        row = scratch",
+        "        if k % every == 0:",
+        "            row = record[k // every]",
         f"        code = control_step({', '.join(step_args)})",
         "        if code != 0:",
         "            return k, code",
@@ -129,13 +138,12 @@ def loop_source(shape: StepShape, *, decorate: str = "") -> str:
         "        if code != 0:",
         f"            return k, {PHYSICS_FAILED} + code",
         "        for j in range(k * substeps + 1, (k + 1) * substeps):  # empty unless control_dt > physics_dt",
-        *([f"            s = record[k, {STATE_AT}:{STATE_AT + 12}]", f"            t = k * limits[{LIMITS.control_dt}]"] if shape.events else []),
+        *([f"            s = row[{STATE_AT}:{STATE_AT + 12}]", f"            t = k * limits[{LIMITS.control_dt}]"] if shape.events else []),
         *_disturb_lines(shape, "dist[j]", "            "),
         "            code = physics(pa, physics_arg)",
         "            if code != 0:",
         f"                return k, {PHYSICS_FAILED} + code",
-        "    if n > 0:",
-        f"        applied(pa, record[n - 1, {APPLIED_AT}:{APPLIED_AT + 4}])  # the last step's, read after it",
+        f"        applied(pa, row[{APPLIED_AT}:{APPLIED_AT + 4}])  # what the physics step(s) applied",
         "    return n, 0",
     ]
     return "\n".join(lines) + "\n"
