@@ -38,13 +38,20 @@ def record_rows(steps: int, every: int) -> int:
 def flight_bytes(steps: int, substeps: int, *, every: int = 1, sensors: bool = False, signals: int, disturbance_columns: int = 6) -> int:
     """The most bytes of arrays a flight holds at once (what :func:`quadctl.runner.fly` allocates for
     ``steps`` control steps of ``substeps`` physics steps): the references (12 a step), the control
-    times and the disturbance rows (one a physics step), with either the physics times (set-up, when a
-    control step holds several physics steps; freed before the loop) or the record (its kept rows and
-    a scratch row; the loop). The result's arrays are views of these, so a finished flight keeps the
-    same less the scratch row."""
+    times and the disturbance rows (one a physics step), with either the set-up's columns (the physics
+    times when a control step holds several physics steps, and the scenario's signals evaluating one
+    column: :data:`SIGNAL_SCRATCH_COLUMNS`) or the loop's record (its kept rows and a scratch row).
+    The result's arrays are views of these, so a finished flight keeps the loop's share less the
+    scratch row. Not counted: the model, plant and controller (about 0.1 MB, whatever the length)."""
     record = (record_rows(steps, every) + 1) * record_width(sensors, signals)
     physics_times = steps * substeps if substeps > 1 else 0  # one physics step a control step: the control times serve
-    return 8 * (steps * (len(REFERENCE) + 1) + steps * substeps * disturbance_columns + max(record, physics_times))
+    setup = physics_times + SIGNAL_SCRATCH_COLUMNS * steps * substeps
+    return 8 * (steps * (len(REFERENCE) + 1) + steps * substeps * disturbance_columns + max(record, setup))
+
+
+#: Columns a piecewise signal holds while it evaluates one (quadctl.scenarios.signals: the piece's
+#: result, its argument, sine and scaled sine, and the signal's output).
+SIGNAL_SCRATCH_COLUMNS = 5
 
 
 #: Codes 1-3 of :func:`divergence_code`; NAN_COMMAND + i: command U_i is NaN.

@@ -55,9 +55,10 @@ class Scenario:
     def reference(self, t: np.ndarray) -> np.ndarray:
         """(N, 12) array in :class:`Reference` field order: position, velocity, acceleration, yaw x3."""
         t = np.asarray(t, dtype=float)
-        cols = [sig.evaluate(t, d) for d in (0, 1, 2) for sig in self.position]
-        cols += [self.yaw.evaluate(t, d) for d in (0, 1, 2)]
-        return np.column_stack(cols)
+        out = np.empty((t.shape[0], 12))  # filled a column at a time: no second copy of the table
+        for i, (sig, d) in enumerate([(sig, d) for d in (0, 1, 2) for sig in self.position] + [(self.yaw, d) for d in (0, 1, 2)]):
+            out[:, i] = sig.evaluate(t, d)
+        return out
 
     def reference_at(self, t: float) -> Reference:
         return Reference(*self.reference(np.array([t]))[0].tolist())
@@ -65,7 +66,10 @@ class Scenario:
     def disturbances(self, t: np.ndarray) -> np.ndarray:
         """(N, 6) disturbance accelerations at times t."""
         t = np.asarray(t, dtype=float)
-        return np.column_stack([sig.evaluate(t) for sig in self.disturbance])
+        out = np.empty((t.shape[0], 6))
+        for i, sig in enumerate(self.disturbance):
+            out[:, i] = sig.evaluate(t)
+        return out
 
     def steady_windows(self) -> list[tuple[float, float]]:
         """The intervals the ESI integrates over: each stage minus its first ``transient`` seconds."""

@@ -80,8 +80,17 @@ class PiecewiseSignal:
     def evaluate(self, t: np.ndarray, derivative: int = 0) -> np.ndarray:
         """Value (derivative 0), rate (1) or acceleration (2) at times t (exact inside each piece)."""
         t = np.asarray(t, dtype=float)
+        if len(self.pieces) == 1:
+            return self.pieces[0].evaluate(t, derivative)
         out = np.empty_like(t)
-        index = np.searchsorted(np.array(self.starts), t, side="right") - 1
+        starts = np.array(self.starts)
+        if t.ndim == 1 and bool(np.all(t[1:] >= t[:-1])):  # times in order (a flight's): each piece is one slice
+            bounds = [0, *np.searchsorted(t, starts[1:], side="left").tolist(), t.shape[0]]
+            for piece, lo, hi in zip(self.pieces, bounds, bounds[1:]):
+                if hi > lo:
+                    out[lo:hi] = piece.evaluate(t[lo:hi], derivative)
+            return out
+        index = np.searchsorted(starts, t, side="right") - 1
         index = np.clip(index, 0, len(self.pieces) - 1)
         for i, piece in enumerate(self.pieces):
             mask = index == i
