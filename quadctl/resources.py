@@ -17,6 +17,7 @@ so the working directory never matters:
 
 from __future__ import annotations
 
+import functools
 import importlib.resources
 from pathlib import Path
 
@@ -41,6 +42,7 @@ def _is_checkout(folder: Path) -> bool:
         return False
 
 
+@functools.cache  # the package does not move while it runs; every flight asks (the model's path)
 def data_dir(name: str) -> Path:
     """The shipped folder ``name`` ("models" or "scenarios"): inside the package, or the checkout's."""
     if name not in DATA_FOLDERS:

@@ -13,7 +13,9 @@ wrench, written before every physics step, one of two ways (``wrench``):
 
 from __future__ import annotations
 
+import copy
 import math
+from collections import OrderedDict
 
 import mujoco
 import numpy as np
@@ -22,7 +24,7 @@ from numba import njit
 from quadctl.errors import ConfigError, SimulationError, UnknownNameError
 from quadctl.frames import Quat, Vec3, euler_rates_from_body_rates, euler_to_quat, quat_to_euler, quat_rotate
 from quadctl.mixer import MotorModel, RotorMixer
-from quadctl.model import PAPER_TIMESTEP, build_model
+from quadctl.model import PAPER_TIMESTEP, build_model, model_path
 from quadctl.params import VEHICLE_BODY, VehicleParams
 from quadctl.plant.base import Plant, PlantKernels, copy_values, point_torque
 from quadctl.state import Command, State
@@ -141,6 +143,28 @@ def _disturb_xfrc(a, d):
 def _applied(a, out):
     copy_values(a[2], out, 4)
 
+_MODELS: OrderedDict[tuple, tuple[mujoco.MjModel, VehicleParams]] = OrderedDict()
+_MODELS_KEPT = 8
+
+
+def compiled_model(variant: str, params: VehicleParams | None, timestep: float) -> tuple[mujoco.MjModel, VehicleParams]:
+    """:func:`quadctl.model.build_model`'s (model, params read back), the model a copy of its own: the
+    last few vehicles' compiled models are kept (per version of the model file), since compiling one
+    costs more than a short flight's physics and a session flies the same vehicle again and again
+    (controllers compared, a figure's flights); a Monte Carlo draw of a new vehicle compiles its own."""
+    path = model_path(variant)
+    key = (variant, str(path), path.stat().st_mtime_ns, params, float(timestep))
+    built = _MODELS.get(key)
+    if built is None:
+        built = _MODELS[key] = build_model(variant, params=params, timestep=timestep)
+        while len(_MODELS) > _MODELS_KEPT:
+            _MODELS.popitem(last=False)
+    else:
+        _MODELS.move_to_end(key)
+    model, read = built
+    return copy.copy(model), read
+
+
 #: How disturbances reach MuJoCo (module docstring).
 WRENCHES = ("xfrc", "generalized")
 
@@ -169,7 +193,7 @@ class MujocoPlant(Plant):
         if wrench not in WRENCHES:
             raise UnknownNameError("wrench", wrench, WRENCHES)
         self.wrench = wrench
-        model, read = build_model(variant, params=params, timestep=timestep)
+        model, read = compiled_model(variant, params, timestep)
         super().__init__(read, model.opt.timestep)
         self.variant = variant
         self.model = model

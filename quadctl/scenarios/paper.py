@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import math
 
 from quadctl.scenarios.scenario import Scenario
@@ -15,6 +16,7 @@ def _steady(value: float) -> Piece:
     return Piece(0.0, value)
 
 
+@functools.cache  # a Scenario is immutable: built and checked once per process, not once per flight
 def scenario_1() -> Scenario:
     """eq. (77): hold (2, 2, 2) m until 2 pi s, then x = sin t + 2, y = cos t + 1,
     z = 1 + cos^2 t + 2 sin^2 t = 2.5 - 0.5 cos 2t; psi_d = 30 deg; 40 s. Disturbances eq. (78)."""
@@ -38,6 +40,7 @@ def scenario_1() -> Scenario:
     )
 
 
+@functools.cache
 def scenario_2() -> Scenario:
     """Table 1: the square (1,1,3) -> (3,1,3) -> (3,3,3) -> (1,3,3) -> (1,1,3) m with steps at
     10, 20, 30, 40 s; psi_d = 15 deg; 70 s. Disturbances eq. (79), pieces at 10, 20, 60 s."""
