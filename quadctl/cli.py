@@ -51,6 +51,8 @@ def build_parser() -> argparse.ArgumentParser:
     fly.add_argument("--scenario", default="1", help="1, 2, a registered name, or a scenario .toml file")
     _add_flight_options(fly)
     _add_gains_options(fly)
+    fly.add_argument("--record-every", type=int, default=1, metavar="N", help="keep every N-th control step in the result (long flights; default 1: all)")
+    fly.add_argument("--record-signals", default=None, metavar="NAME,...", help="keep only these controller signals (comma-separated; '' for none; default: all)")
     fly.add_argument("--save", type=Path, help="write the FlightResult as .npz")
     fly.add_argument("--json", action="store_true", help="print one JSON object instead of a table")
     fly.add_argument("--plot", type=Path, metavar="DIR", help="write the paper's figures into DIR")
@@ -285,6 +287,9 @@ def cmd_fly(args: argparse.Namespace) -> int:
     settings = _gain_settings(args)
     if settings:
         kwargs["set_gains"] = settings
+    kwargs["record_every"] = args.record_every
+    if args.record_signals is not None:
+        kwargs["record_signals"] = [name.strip() for name in args.record_signals.split(",") if name.strip()]
     result = fly(args.controller, args.scenario, **kwargs)
     written: list[Path] = []
     if args.save:
