@@ -1,17 +1,24 @@
-"""``quadctl bench``: per-step cost of the closed loop against the bare MuJoCo step, in one run.
+"""``quadctl bench``: what a flight costs against the bare MuJoCo step, in one run.
 
-(a) the bare ``mujoco.mj_step`` loop of models/quadrotor.xml over scenario 2's step count;
-(b) ``fly`` of each registered controller on scenario 2 for each plant (no recording or video),
-each flight paired with an (a) loop run just before it: the ratio is the median of the pairs' ratios.
-The split of (b) is measured by replay, so the timed flight carries no instrumentation:
-controller = the controller alone over the flight's recorded measurements and references (its
-compiled kernel in a compiled loop, as the flight runs it, where it has one),
-plant = read-out + clamp + command + disturbance + physics step alone with the recorded commands
-(the plant's kernels in a compiled loop, mj_step included, where it has a physics kernel),
-bookkeeping = the rest (the step's checks, the record, the stages; floored at 0).
-Each figure is the median of ``repeats``.
-Times are this process's CPU time (``time.process_time``; the flight's ``info["cpu_s"]``), so that
-other processes sharing the cores do not count; the wall-clock figure of each row is kept beside it.
+Rows (scenario 2, 7,778 control steps, each registered controller on each plant of :data:`PLANTS`):
+
+* **whole flight**: ``fly()`` as a user calls it (set-up, the compiled loop, the result), CPU time of
+  this process, paired with a bare ``mujoco.mj_step`` Python loop of models/quadrotor.xml over the
+  same step count run just before it; the ratio is the median of the pairs' ratios (on a shared
+  machine the load drifts; a pair sees nearly the same load). Target per row: :func:`target`.
+* **the split** of a flight, per control step, by compiled replays of the flight's own recorded
+  inputs (the timed flights carry no instrumentation): *physics* = the plant's physics kernel alone
+  (MuJoCo's ``mj_step`` called from numba, or eq. (6)'s RK4) with the recorded commands; *plant I/O*
+  = the plant's read-out (qpos/qvel to the state), the clamp, the command and the disturbance write
+  (``xfrc_applied``) around it, less the physics; *control* = the controller's kernel alone over the
+  recorded states; *loop overhead* = the flight's loop less those three (the record row, the checks,
+  the stage calls); *set-up* = the whole flight less its loop (model, vehicle, controller, scenario
+  tables, the result). Each replay figure is the least of ``repeats`` (the least disturbed).
+* **cold start**: a fresh ``python -m quadctl fly --scenario 2 --json`` with numba's cache warm, wall
+  clock, and the heavy modules that process imported (scipy among them).
+* **memory**: the peak bytes per control step of a scenario-2 flight (tracemalloc) beside
+  :func:`quadctl.flight.record.flight_bytes`, for the default record and for a thinned one.
+* **sweep**: flights per second of a Monte Carlo sweep against the physics limit (:func:`sweep_row`).
 """
 
 from __future__ import annotations
@@ -29,31 +36,47 @@ import mujoco
 import numpy as np
 from numba import njit
 
-from quadctl.controllers import CompiledController, controller_names, make_controller
+from quadctl.controllers import CompiledController, controller_names
 from quadctl.model import build_model
 from quadctl.plant import make_plant
 from quadctl.plant.base import clamp_command
 from quadctl.runner import fly, nominal_params
 from quadctl.scenarios import get_scenario
-from quadctl.state import Reference, State
 
 PLANTS = ("mujoco", "analytic")
 _WARM_UP = dataclasses.replace(get_scenario("2"), duration=0.5, transient=0.1)
+
+
+def target(controller: str, plant: str) -> float:
+    """Issue 17's bound on a whole flight / the bare mj_step loop: NDOB-AFNTSM on MuJoCo 1.25, every
+    other built-in on MuJoCo 1.2, any controller on eq. (6) 0.3."""
+    if plant == "analytic":
+        return 0.3
+    return 1.25 if controller == "ndob-afntsm" else 1.2
 
 
 @dataclass(frozen=True)
 class BenchRow:
     controller: str
     plant: str
-    us_per_step: float  # whole closed loop, CPU time
-    ratio: float  # us_per_step / bare mj_step
-    controller_us: float
-    plant_us: float
-    bookkeeping_us: float
-    wall_us_per_step: float = float("nan")  # whole closed loop, wall clock (includes waiting for a busy core)
+    us_per_step: float  # the whole fly(), CPU time, per control step
+    ratio: float  # whole flight / bare mj_step loop (median of pairs)
+    loop_ratio: float  # the flight's compiled loop alone / bare mj_step loop
+    physics_us: float
+    plant_io_us: float
+    control_us: float
+    overhead_us: float
+    setup_ms: float  # per flight: the whole flight less its loop
+    target: float
+    wall_us_per_step: float = float("nan")  # the whole fly(), wall clock (includes waiting for a busy core)
+
+    @property
+    def met(self) -> bool:
+        return self.ratio <= self.target
 
 
 def bare_step_us(steps: int, repeats: int) -> float:
+    """The bare ``mujoco.mj_step`` Python loop of models/quadrotor.xml, us per step (median of ``repeats``)."""
     model, params = build_model("body")
     data = mujoco.MjData(model)
     times = []
@@ -68,13 +91,22 @@ def bare_step_us(steps: int, repeats: int) -> float:
 
 
 @njit
-def _replay_kernel(kernel, mem, par, states, refs, u):
+def _replay_controller(kernel, mem, par, states, refs, u):
     for k in range(states.shape[0]):
         kernel(mem, par, states[k], refs[k], u)
 
 
 @njit
-def _replay_physics(measure, actuate, disturb, physics, arrays, physics_arg, commands, dist, lower, upper, s, uc):
+def _replay_physics(actuate, physics, arrays, physics_arg, commands, uc):
+    for k in range(commands.shape[0]):
+        for i in range(4):
+            uc[i] = commands[k, i]
+        actuate(arrays, uc)
+        physics(arrays, physics_arg)
+
+
+@njit
+def _replay_plant(measure, actuate, disturb, physics, arrays, physics_arg, commands, dist, lower, upper, s, uc):
     for k in range(commands.shape[0]):
         measure(arrays, s)
         clamp_command(commands[k], lower, upper, uc)
@@ -83,101 +115,147 @@ def _replay_physics(measure, actuate, disturb, physics, arrays, physics_arg, com
         physics(arrays, physics_arg)
 
 
-def _replay_controller_us(result, dt: float) -> float:
-    ctrl = make_controller(result.controller, params=nominal_params(), dt=dt)
-    if isinstance(ctrl, CompiledController) and type(ctrl).python_only is None:  # the kernel the flight ran, in a compiled loop
-        states, refs, u = np.ascontiguousarray(result.states), np.ascontiguousarray(result.references), np.zeros(4)
-        kernel, mem, par = type(ctrl).kernel, ctrl.mem, ctrl.par
-        _replay_kernel(kernel, mem.copy(), par, states[:2], refs[:2], u)  # compile the replay loop first
+def _least_us(run, steps: int, repeats: int) -> float:
+    times = []
+    for _ in range(repeats):
         t = time.process_time()
-        _replay_kernel(kernel, mem, par, states, refs, u)
-        return (time.process_time() - t) / len(states) * 1e6
-    states = [State(*row) for row in result.states.tolist()]
-    refs = [Reference(*row) for row in result.references.tolist()]
-    t = time.process_time()
-    for k, (s, r) in enumerate(zip(states, refs)):
-        ctrl.update(k * dt, s, r)
-    return (time.process_time() - t) / len(states) * 1e6
+        run()
+        times.append((time.process_time() - t) / steps * 1e6)
+    return min(times)
 
 
-def _replay_plant_us(result, plant_name: str) -> float:
-    sim = make_plant(plant_name)
-    sim.reset()
+def replay_split(result, plant_name: str, repeats: int = 3) -> dict[str, float]:
+    """(physics, plant I/O, control) us per step of ``result``'s flight by compiled replays (module doc).
+    NaN where the flight's part has no kernel (it then did not fly compiled)."""
+    n = len(result)
+    out = {"physics_us": float("nan"), "plant_io_us": float("nan"), "control_us": float("nan")}
+    sim = make_plant(plant_name, params=nominal_params())
     kernels = sim.compiled_kernels()
-    if kernels is not None and kernels.physics is not None:  # the flight loop's plant work, compiled as it flies
+    if kernels is not None and kernels.physics is not None:
         commands, dist = np.ascontiguousarray(result.commands), np.ascontiguousarray(result.disturbances)
+        applied = np.ascontiguousarray(result.applied)
         lower, upper = np.array(sim.params.limits.lower()), np.array(sim.params.limits.upper())
-        args = (kernels.measure, kernels.actuate, kernels.disturb, kernels.physics, kernels.arrays, kernels.physics_arg)
-        _replay_physics(*args, commands[:2], dist[:2], lower, upper, np.zeros(12), np.zeros(4))  # compile first
-        sim.reset()
-        t = time.process_time()
-        _replay_physics(*args, commands, dist, lower, upper, np.zeros(12), np.zeros(4))
-        return (time.process_time() - t) / len(commands) * 1e6
-    if kernels is not None:  # what the flight loop's compiled step does to the plant, and its physics step
-        commands, dist, s, uc = list(result.commands), list(result.disturbances), np.zeros(12), np.zeros(4)
-        lower, upper = np.array(sim.params.limits.lower()), np.array(sim.params.limits.upper())
-        measure, actuate, disturb, arrays = kernels.measure, kernels.actuate, kernels.disturb, kernels.arrays
-        t = time.process_time()
-        for u, d in zip(commands, dist):
-            measure(arrays, s)
-            clamp_command(u, lower, upper, uc)
-            actuate(arrays, uc)
-            disturb(arrays, d)
-            sim.step()
-        return (time.process_time() - t) / len(commands) * 1e6
-    commands = [tuple(row) for row in result.commands.tolist()]
-    d = result.disturbances
-    dp, da = [tuple(r) for r in d[:, :3].tolist()], [tuple(r) for r in d[:, 3:].tolist()]
-    t = time.process_time()
-    for k, u in enumerate(commands):
-        sim.state()
-        sim.apply_command(*u)
-        sim.set_disturbance(dp[k], da[k])
-        sim.step()
-        sim.applied_command()
-    return (time.process_time() - t) / len(commands) * 1e6
+        phys = (kernels.actuate, kernels.physics, kernels.arrays, kernels.physics_arg)
+        plant = (kernels.measure, kernels.actuate, kernels.disturb, kernels.physics, kernels.arrays, kernels.physics_arg)
+        _replay_physics(*phys, applied[:2], np.zeros(4))  # compile the replays first
+        _replay_plant(*plant, commands[:2], dist[:2], lower, upper, np.zeros(12), np.zeros(4))
+
+        def physics_only() -> None:
+            sim.reset()
+            _replay_physics(*phys, applied, np.zeros(4))
+
+        def whole_plant() -> None:
+            sim.reset()
+            _replay_plant(*plant, commands, dist, lower, upper, np.zeros(12), np.zeros(4))
+
+        out["physics_us"] = _least_us(physics_only, n, repeats)
+        out["plant_io_us"] = max(_least_us(whole_plant, n, repeats) - out["physics_us"], 0.0)
+    from quadctl.controllers import make_controller
+
+    ctrl = make_controller(result.controller, params=nominal_params(), dt=result.dt)
+    if isinstance(ctrl, CompiledController) and type(ctrl).python_only is None:
+        states, refs, u = np.ascontiguousarray(result.states), np.ascontiguousarray(result.references), np.zeros(4)
+        kernel, par = type(ctrl).kernel, ctrl.par
+        _replay_controller(kernel, ctrl.mem.copy(), par, states[:2], refs[:2], u)
+
+        def control_only() -> None:
+            ctrl.reset()
+            _replay_controller(kernel, ctrl.mem, par, states, refs, u)
+
+        out["control_us"] = _least_us(control_only, n, repeats)
+    return out
 
 
 def run_bench(*, repeats: int = 5, controllers: list[str] | None = None, plants=PLANTS) -> tuple[float, list[BenchRow]]:
-    """Each flight is paired with a bare-step loop measured just before it, and its ratio taken to that
-    one: on a shared machine the load drifts over a run, and a pair sees nearly the same load."""
+    """Every (controller, plant) row: ``repeats`` whole flights, each paired with a bare loop just before it."""
     scen = get_scenario("2")
     steps = int(np.ceil(scen.duration / 0.009 - 1e-9))
     bares = [bare_step_us(steps, 1)]
     rows = []
     for name in controllers or controller_names():
         for plant in plants:
-            totals, walls, ratios, ctrl_us, plant_us = [], [], [], [], []
-            fly(name, _WARM_UP, plant=plant)  # loads the compiled kernels (cold start is measured on its own)
+            fly(name, _WARM_UP, plant=plant)  # loads the compiled kernels (the cold start is measured on its own)
+            fly(name, "2", plant=plant)  # and the vehicle's model, as a session's second flight finds it
+            wholes, loops, walls, ratios, loop_ratios = [], [], [], [], []
             for _ in range(repeats):
                 bare = bare_step_us(steps, 1)
+                began, wall_began = time.process_time(), time.perf_counter()
                 r = fly(name, "2", plant=plant)
-                total = r.info["cpu_s"] / len(r) * 1e6
-                walls.append(r.info["wall_s"] / len(r) * 1e6)
+                whole, wall = time.process_time() - began, time.perf_counter() - wall_began
                 bares.append(bare)
-                totals.append(total)
-                ratios.append(total / bare)
-                ctrl_us.append(_replay_controller_us(r, r.dt))
-                plant_us.append(_replay_plant_us(r, plant))
-            total, c, p = statistics.median(totals), statistics.median(ctrl_us), statistics.median(plant_us)
-            rows.append(BenchRow(name, plant, total, statistics.median(ratios), c, p, max(total - c - p, 0.0), statistics.median(walls)))
+                wholes.append(whole / len(r) * 1e6)
+                loops.append(r.info["cpu_s"] / len(r) * 1e6)
+                walls.append(wall / len(r) * 1e6)
+                ratios.append(wholes[-1] / bare)
+                loop_ratios.append(loops[-1] / bare)
+            split = replay_split(r, plant, repeats=max(2, min(repeats, 5)))
+            whole, loop = statistics.median(wholes), statistics.median(loops)
+            parts = [v for v in split.values() if v == v]
+            rows.append(BenchRow(
+                name, plant, whole, statistics.median(ratios), statistics.median(loop_ratios),
+                split["physics_us"], split["plant_io_us"], split["control_us"], max(loop - sum(parts), 0.0),
+                (whole - loop) * len(r) / 1e3, target(name, plant), statistics.median(walls),
+            ))  # fmt: skip
     return statistics.median(bares), rows
 
 
-def cold_start_s(repeats: int = 3) -> dict[str, object]:
-    """Wall time of a fresh ``python -m quadctl fly --scenario 1`` and which heavy modules the flight path imports."""
+_HEAVY = ("scipy", "scipy.linalg", "rerun", "mediapy", "matplotlib", "pandas", "dask", "distributed")
+
+
+def cold_start_s(repeats: int = 5) -> dict[str, object]:
+    """Wall time of a fresh ``python -m quadctl fly --scenario 2 --json`` (numba's cache warm: one
+    untimed run first), its least and median over ``repeats``, and which heavy modules such a process
+    has imported once it flew."""
     env = dict(os.environ)
-    code = "import sys, quadctl.runner, quadctl.cli; print(sorted(m for m in ('rerun', 'mediapy', 'matplotlib', 'pandas') if m in sys.modules))"
-    heavy = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, check=True).stdout.strip()
+    command = [sys.executable, "-m", "quadctl", "fly", "--scenario", "2", "--json"]
+    subprocess.run(command, capture_output=True, env=env, check=True)  # warm numba's cache and the OS's
     times = []
     for _ in range(repeats):
         t = time.perf_counter()
-        subprocess.run([sys.executable, "-m", "quadctl", "fly", "--scenario", "1", "--json"], capture_output=True, env=env, check=True)
+        subprocess.run(command, capture_output=True, env=env, check=True)
         times.append(time.perf_counter() - t)
+    code = ("import sys\nfrom quadctl.cli import main\nimport contextlib, io\n"
+            "with contextlib.redirect_stdout(io.StringIO()):\n    main(['fly', '--scenario', '2', '--json'])\n"
+            f"print(','.join(m for m in {_HEAVY!r} if m in sys.modules))")  # fmt: skip
+    heavy = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, check=True).stdout.strip().splitlines()[-1:]
     t = time.perf_counter()
-    subprocess.run([sys.executable, "-c", "import quadctl.runner"], capture_output=True, env=env, check=True)
-    import_s = time.perf_counter() - t
-    return {"fly_scenario_1_s": statistics.median(times), "import_runner_s": import_s, "heavy_modules_imported_by_flight_path": heavy}
+    subprocess.run([sys.executable, "-c", "pass"], capture_output=True, env=env, check=True)
+    python_s = time.perf_counter() - t
+    return {"fly_scenario_2_s": min(times), "fly_scenario_2_median_s": statistics.median(times), "python_alone_s": python_s,
+            "heavy_modules_imported": heavy[0].split(",") if heavy and heavy[0] else []}  # fmt: skip
+
+
+def memory_per_step() -> dict[str, float]:
+    """Peak bytes per control step of a scenario-2 NDOB-AFNTSM flight (the most signals: 51), measured
+    with tracemalloc, beside fly()'s own estimate made before the flight; and the same thinned
+    (every 10th step, no signals)."""
+    import tracemalloc
+
+    out = {}
+    for label, kw in (("default", {}), ("every_10th_no_signals", {"record_every": 10, "record_signals": ()})):
+        fly("ndob-afntsm", "2", **kw)
+        tracemalloc.start()
+        try:
+            r = fly("ndob-afntsm", "2", **kw)
+            _, peak = tracemalloc.get_traced_memory()
+        finally:
+            tracemalloc.stop()
+        steps = round(r.info["duration"] / r.info["control_dt"] + 0.5)
+        out[f"{label}_peak_bytes_per_step"] = peak / steps
+        out[f"{label}_estimate_bytes_per_step"] = r.info["memory_bytes"] / steps
+    return out
+
+
+def sweep_row() -> dict[str, object] | None:
+    """MERGE: the sweep's flights/s against the physics limit, from the Monte Carlo engineer's
+    ``quadctl.montecarlo.throughput.measure_sweep_throughput`` (issue 17, deliverable 2); None while
+    that module is not in this checkout (the row then says so). The merger wires its arguments and
+    the keys it returns into :func:`format_extra`."""
+    try:
+        from quadctl.montecarlo.throughput import measure_sweep_throughput  # type: ignore[import-not-found]
+    except ImportError:
+        return None
+    return dict(measure_sweep_throughput())
 
 
 def parallel_efficiency(jobs: int = 40, processes: int | None = None, repeats: int = 5) -> dict[str, float]:
@@ -243,33 +321,48 @@ def _bare_step_efficiency(processes: int, repeats: int, steps: int = 50_000) -> 
 
 def format_table(bare: float, rows: list[BenchRow]) -> str:
     lines = [
-        f"bare mujoco.mj_step (RK4, models/quadrotor.xml): {bare:.2f} us/step CPU time (median; each ratio is the median over",
-        "flights of flight / the bare loop run just before it; wall = the same flights by the wall clock)",
+        f"bare mujoco.mj_step Python loop (RK4, models/quadrotor.xml): {bare:.2f} us/step CPU time (median); ratio = the median",
+        "over flights of the whole fly() / the bare loop run just before it; the split per control step by compiled replays",
         "",
-        "| controller | plant | us/step | ratio to bare step | controller us | plant us | bookkeeping us | wall us/step |",
-        "|---|---|---|---|---|---|---|---|",
+        "| controller | plant | whole fly() us/step | ratio | target | met | loop alone ratio | physics us | plant I/O us | control us | loop overhead us | set-up ms/flight | wall us/step |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
         lines.append(
-            f"| {r.controller} | {r.plant} | {r.us_per_step:.1f} | {r.ratio:.2f} | {r.controller_us:.1f} | {r.plant_us:.1f} | {r.bookkeeping_us:.1f} | {r.wall_us_per_step:.1f} |"
+            f"| {r.controller} | {r.plant} | {r.us_per_step:.2f} | {r.ratio:.3f} | {r.target:g} | {'yes' if r.met else 'NO'} | {r.loop_ratio:.3f} | "
+            f"{r.physics_us:.2f} | {r.plant_io_us:.2f} | {r.control_us:.2f} | {r.overhead_us:.2f} | {r.setup_ms:.2f} | {r.wall_us_per_step:.2f} |"
         )
     return "\n".join(lines)
 
 
-def bench_main(*, as_json: bool, repeats: int, parallel: bool, cold: bool) -> str:
+def format_extra(extra: dict[str, object]) -> str:
+    lines = []
+    if "parallel" in extra:
+        p = extra["parallel"]
+        lines.append(f"parallel: {p['jobs']} flights, {p['processes']} processes: serial {p['serial_s']:.2f} s, parallel {p['parallel_s']:.2f} s, efficiency {100 * p['efficiency']:.0f}% (the bare mj_step loop on the same processes: {100 * p['machine_efficiency']:.0f}%), identical results: {p['identical']}")
+    if "cold_start" in extra:
+        c = extra["cold_start"]
+        lines.append(f"cold start: `quadctl fly --scenario 2 --json` {c['fly_scenario_2_s']:.3f} s least, {c['fly_scenario_2_median_s']:.3f} s median (a bare `python -c pass` {c['python_alone_s']:.3f} s); heavy modules imported: {', '.join(c['heavy_modules_imported']) or 'none'}")
+    if "memory" in extra:
+        m = extra["memory"]
+        lines.append(f"memory: {m['default_peak_bytes_per_step']:.0f} B/step peak for the default record (fly's estimate {m['default_estimate_bytes_per_step']:.0f}), {m['every_10th_no_signals_peak_bytes_per_step']:.0f} B/step every 10th step without signals (estimate {m['every_10th_no_signals_estimate_bytes_per_step']:.0f})")
+    if "sweep" in extra:
+        sweep = extra["sweep"]
+        lines.append("sweep: not measured (quadctl.montecarlo.throughput is not in this checkout)" if sweep is None else "sweep: " + ", ".join(f"{k} {v}" for k, v in sweep.items()))
+    return "\n".join(lines)
+
+
+def bench_main(*, as_json: bool, repeats: int, parallel: bool, cold: bool, memory: bool = True, sweep: bool = True) -> str:
     bare, rows = run_bench(repeats=repeats)
     extra: dict[str, object] = {}
+    if memory:
+        extra["memory"] = memory_per_step()
+    if sweep:
+        extra["sweep"] = sweep_row()
     if parallel:
         extra["parallel"] = parallel_efficiency()
     if cold:
         extra["cold_start"] = cold_start_s()
     if as_json:
-        return json.dumps({"bare_us_per_step": bare, "rows": [asdict(r) for r in rows], **extra}, indent=2)
-    text = format_table(bare, rows)
-    if "parallel" in extra:
-        p = extra["parallel"]
-        text += f"\n\nparallel: {p['jobs']} flights, {p['processes']} processes: serial {p['serial_s']:.2f} s, parallel {p['parallel_s']:.2f} s, efficiency {100 * p['efficiency']:.0f}% (the bare mj_step loop on the same processes: {100 * p['machine_efficiency']:.0f}%), identical results: {p['identical']}"
-    if "cold_start" in extra:
-        c = extra["cold_start"]
-        text += f"\ncold start: `quadctl fly --scenario 1` {c['fly_scenario_1_s']:.2f} s, `import quadctl.runner` {c['import_runner_s']:.2f} s, heavy modules on the flight path: {c['heavy_modules_imported_by_flight_path']}"
-    return text
+        return json.dumps({"bare_us_per_step": bare, "rows": [{**asdict(r), "met": r.met} for r in rows], **extra}, indent=2)
+    return format_table(bare, rows) + "\n\n" + format_extra(extra)
