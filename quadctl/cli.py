@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -95,6 +96,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     _notices_to_stderr()
+    if args.command == "fly" and args.video is None and "mujoco" not in sys.modules:
+        # A flight that renders nothing needs no OpenGL: MuJoCo's own switch skips loading GLFW at
+        # import (~0.1-0.3 s of a cold start: GLFW probes its library in a subprocess). A user's
+        # MUJOCO_GL wins; quadctl's videos pick their backend themselves (quadctl.video).
+        os.environ.setdefault("MUJOCO_GL", "disable")
     try:
         return COMMANDS[args.command](args)
     except QuadctlError as exc:

@@ -13,7 +13,7 @@ from quadctl.controllers import BUILTIN_CONTROLLERS, Controller, make_controller
 from quadctl.controllers.double_loop import SIGNALS_START
 from quadctl.errors import ConfigError
 from quadctl.flight.record import RECORD, divergence_code
-from quadctl.flight.step import StepShape, step_source
+from quadctl.flight.step import StepShape, loop_source, step_source
 from quadctl.layout import index_layout, names_of
 from quadctl.plant import PLANTS, MujocoPlant, register_plant
 from quadctl.runner import DivergenceLimits, SensorNoise, fly, nominal_params
@@ -214,10 +214,14 @@ def test_which_flights_take_the_compiled_step():
 
 
 def test_the_step_source_is_one_order_of_operations():
-    src = step_source(StepShape(sensors=2, actuators=1, plant_arrays=3, compiled_controller=True))
-    order = ["applied(", "measure(", "divergence_code(", "sensor0(", "sensor1(", "controller(", "actuator0(", "clamp_command(", "actuate(", "disturb("]
+    shape = StepShape(sensors=2, actuators=1, plant_arrays=3, compiled_controller=True)
+    src = step_source(shape)
+    order = ["measure(", "divergence_code(", "sensor0(", "sensor1(", "controller(", "actuator0(", "clamp_command(", "actuate(", "disturb("]
     positions = [src.index(call) for call in order]
     assert positions == sorted(positions)
+    loop = loop_source(shape)  # then the physics step(s), then what they applied, into the same row
+    assert loop.index("control_step(") < loop.index("physics(") < loop.index("applied(pa, row[")
+    assert "applied(" not in src and "record" not in src  # the step sees its row only
 
 
 def test_a_stage_without_kernel_or_apply_is_refused_clearly():
