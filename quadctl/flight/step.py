@@ -88,8 +88,8 @@ def step_source(shape: StepShape, *, decorate: str = "") -> str:
         lines += [
             f"    controller(cm, cp, {measured}, r, u)",
             f"    at, start = int(limits[{L.signals_at}]), int(limits[{L.signals_from}])",
-            "    for i in range(kept.shape[0]):  # the kept signals (all, unless the flight keeps fewer)",
-            "        row[at + i] = cm[start + kept[i]]",
+            "    for i in range(signal_index.shape[0]):  # the kept signals (all, unless the flight keeps fewer)",
+            "        row[at + i] = cm[start + signal_index[i]]",
         ]
     else:
         lines += [f"    controller(k, t, {measured}, u)", f"    signals(row[int(limits[{L.signals_at}]):])"]
@@ -113,12 +113,12 @@ PHYSICS_FAILED = 100
 
 def _step_args(shape: StepShape) -> list[str]:
     pa = [f"pa{i}" for i in range(shape.plant_arrays)]
-    return ["k", "row", "refs", "dist", "limits", *pa, "cm", "cp", "kept", "x", "ua", "uc", "dz", *_stage_args(shape)]
+    return ["k", "row", "refs", "dist", "limits", *pa, "cm", "cp", "signal_index", "x", "ua", "uc", "dz", *_stage_args(shape)]
 
 
 def loop_source(shape: StepShape, *, decorate: str = "") -> str:
-    """The source of ``flight_loop``: every control step (``control_step``) on its record row (row
-    k // every of ``record`` when k is a multiple of ``every``, else ``scratch``), then the physics
+    """The source of ``flight_loop``: every control step (``control_step``) on its record row (the
+    next row of ``record`` when k is a multiple of ``every``, else ``scratch``), then the physics
     step(s), each held step with its own disturbance row, then the command they applied into the row;
     returns (control steps flown, 0 or the stopping code)."""
     pa = [f"pa{i}" for i in range(shape.plant_arrays)]
@@ -127,10 +127,12 @@ def loop_source(shape: StepShape, *, decorate: str = "") -> str:
         *([decorate] if decorate else []),
         f"def flight_loop(n, substeps, every, physics_arg, record, scratch, {', '.join(step_args[2:])}):",
         f"    pa = ({', '.join(pa)}{',' if len(pa) == 1 else ''})",
+        "    rows, left = 0, 0  # rows of record taken; control steps until the next kept one",
         "    for k in range(n):",
         "        row = scratch",
-        "        if k % every == 0:",
-        "            row = record[k // every]",
+        "        if left == 0:",
+        "            row, rows, left = record[rows], rows + 1, every",
+        "        left -= 1",
         f"        code = control_step({', '.join(step_args)})",
         "        if code != 0:",
         "            return k, code",
