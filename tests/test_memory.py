@@ -1,8 +1,8 @@
 """A flight's memory: one record, views not copies, known before it starts (flight_bytes), thinned on request.
 
 The peak is measured with tracemalloc around a warm flight (numba's compiling is not the flight's):
-it must equal :func:`quadctl.flight.record.flight_bytes` up to the fixed cost that estimate leaves
-out (model, plant, controller, the result's metadata: ~0.1 MB whatever the length) — so a flight of
+it must equal :func:`quadctl.flight.record.flight_bytes` (to 3 % below, where the set-up's scratch
+columns, counted as a bound, are the peak) up to the fixed cost that estimate leaves out (model, plant, controller, the result's metadata: ~0.1 MB whatever the length) — so a flight of
 any length needs what the check before it says, and the default record stays under 0.75 kB a step.
 """
 
@@ -45,7 +45,7 @@ def _peak(**kw) -> tuple[int, object]:
 def test_the_peak_is_what_flight_bytes_said_before_the_flight(kw):
     peak, result = _peak(**kw)
     estimate = result.info["memory_bytes"]
-    assert estimate - 0.01 * estimate <= peak <= estimate + FIXED, (peak, estimate)
+    assert 0.97 * estimate <= peak <= estimate + FIXED, (peak, estimate)  # the set-up's scratch columns: a bound within 3 %
 
 
 def test_the_default_record_costs_at_most_three_quarters_of_a_kilobyte_a_step():
@@ -83,7 +83,7 @@ def test_every_nth_sample_and_fewer_signals_keep_the_same_numbers():
 
 
 def test_a_thinned_diverged_flight_keeps_the_kept_rows_before_its_failure():
-    kw = dict(scenario="1", plant="analytic", limits=DivergenceLimits(max_tilt=0.1))  # PID tilts past 0.1 rad on its way up
+    kw = dict(scenario="1", plant="analytic", limits=DivergenceLimits(max_tilt=0.3))  # PID tilts past 0.3 rad on its way up (step 50)
     full = fly("pid", **kw)
     thin = fly("pid", **kw, record_every=4)
     assert full.status == thin.status == "diverged" and thin.failure == full.failure and len(full) > 10
