@@ -10,6 +10,7 @@ out of a figure) — never a crash, never computed against zeros.
 
 from __future__ import annotations
 
+from collections import Counter
 from collections.abc import Iterable
 from dataclasses import dataclass
 from typing import Any
@@ -75,12 +76,12 @@ def per_axis_signals(prefix: str, role: str | None, axes: Iterable[str], unit: s
 
 def check_spec(spec: tuple[Signal, ...], owner: str) -> None:
     """Names unique; no (role, axis, index) given twice."""
-    names = [s.name for s in spec]
-    dup = sorted({n for n in names if names.count(n) > 1})
+    names = Counter(s.name for s in spec)  # counted once (a controller is built for every flight)
+    dup = sorted(n for n, c in names.items() if c > 1)
     if dup:
         raise ConfigError(f"{owner}: signal names {dup} appear more than once")
-    keys = [(s.role, s.axis, s.index) for s in spec if s.role is not None]
-    twice = sorted({str(k) for k in keys if keys.count(k) > 1})
+    keys = Counter((s.role, s.axis, s.index) for s in spec if s.role is not None)
+    twice = sorted(str(k) for k, c in keys.items() if c > 1)
     if twice:
         raise ConfigError(f"{owner}: (role, axis, index) {twice} given to more than one signal")
 
