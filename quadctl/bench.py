@@ -13,7 +13,8 @@ Rows (scenario 2, 7,778 control steps, each registered controller on each plant 
   (``xfrc_applied``) around it, less the physics; *control* = the controller's kernel alone over the
   recorded states; *loop overhead* = the flight's loop less those three (the record row, the checks,
   the stage calls); *set-up* = the whole flight less its loop (model, vehicle, controller, scenario
-  tables, the result). Each replay figure is the least of ``repeats`` (the least disturbed).
+  tables, the result). Each round runs the bare loop, the flight and its replays one after the other;
+  every figure is the median over rounds.
 * **cold start**: a fresh ``python -m quadctl fly --scenario 2 --json`` with numba's cache warm, wall
   clock, and the heavy modules that process imported (scipy among them).
 * **memory**: the peak bytes per control step of a scenario-2 flight (tracemalloc) beside
@@ -115,59 +116,58 @@ def _replay_plant(measure, actuate, disturb, physics, arrays, physics_arg, comma
         physics(arrays, physics_arg)
 
 
-def _least_us(run, steps: int, repeats: int) -> float:
-    times = []
-    for _ in range(repeats):
-        t = time.process_time()
+class Replays:
+    """Compiled replays of one flight's recorded inputs (module doc), each callable again: ``physics()``,
+    ``plant()`` and ``control()`` return us per step (NaN where the flight's part has no kernel)."""
+
+    def __init__(self, result, plant_name: str) -> None:
+        from quadctl.controllers import make_controller
+
+        self.steps = len(result)
+        self.sim = sim = make_plant(plant_name, params=nominal_params())
+        kernels = sim.compiled_kernels()
+        self._phys = self._plant = self._kernel = None
+        if kernels is not None and kernels.physics is not None:
+            self.commands, self.dist = np.ascontiguousarray(result.commands), np.ascontiguousarray(result.disturbances)
+            self.applied = np.ascontiguousarray(result.applied)
+            self.lower, self.upper = np.array(sim.params.limits.lower()), np.array(sim.params.limits.upper())
+            self._phys = (kernels.actuate, kernels.physics, kernels.arrays, kernels.physics_arg)
+            self._plant = (kernels.measure, kernels.actuate, kernels.disturb, kernels.physics, kernels.arrays, kernels.physics_arg)
+            _replay_physics(*self._phys, self.applied[:2], np.zeros(4))  # compile the replays first
+            _replay_plant(*self._plant, self.commands[:2], self.dist[:2], self.lower, self.upper, np.zeros(12), np.zeros(4))
+        self.ctrl = ctrl = make_controller(result.controller, params=nominal_params(), dt=result.dt)
+        if isinstance(ctrl, CompiledController) and type(ctrl).python_only is None:
+            self.states, self.refs = np.ascontiguousarray(result.states), np.ascontiguousarray(result.references)
+            self._kernel = type(ctrl).kernel
+            _replay_controller(self._kernel, ctrl.mem.copy(), ctrl.par, self.states[:2], self.refs[:2], np.zeros(4))
+
+    def _timed(self, run) -> float:
+        began = time.process_time()
         run()
-        times.append((time.process_time() - t) / steps * 1e6)
-    return min(times)
+        return (time.process_time() - began) / self.steps * 1e6
 
+    def physics(self) -> float:
+        if self._phys is None:
+            return float("nan")
+        self.sim.reset()
+        return self._timed(lambda: _replay_physics(*self._phys, self.applied, np.zeros(4)))
 
-def replay_split(result, plant_name: str, repeats: int = 3) -> dict[str, float]:
-    """(physics, plant I/O, control) us per step of ``result``'s flight by compiled replays (module doc).
-    NaN where the flight's part has no kernel (it then did not fly compiled)."""
-    n = len(result)
-    out = {"physics_us": float("nan"), "plant_io_us": float("nan"), "control_us": float("nan")}
-    sim = make_plant(plant_name, params=nominal_params())
-    kernels = sim.compiled_kernels()
-    if kernels is not None and kernels.physics is not None:
-        commands, dist = np.ascontiguousarray(result.commands), np.ascontiguousarray(result.disturbances)
-        applied = np.ascontiguousarray(result.applied)
-        lower, upper = np.array(sim.params.limits.lower()), np.array(sim.params.limits.upper())
-        phys = (kernels.actuate, kernels.physics, kernels.arrays, kernels.physics_arg)
-        plant = (kernels.measure, kernels.actuate, kernels.disturb, kernels.physics, kernels.arrays, kernels.physics_arg)
-        _replay_physics(*phys, applied[:2], np.zeros(4))  # compile the replays first
-        _replay_plant(*plant, commands[:2], dist[:2], lower, upper, np.zeros(12), np.zeros(4))
+    def plant(self) -> float:
+        if self._plant is None:
+            return float("nan")
+        self.sim.reset()
+        return self._timed(lambda: _replay_plant(*self._plant, self.commands, self.dist, self.lower, self.upper, np.zeros(12), np.zeros(4)))
 
-        def physics_only() -> None:
-            sim.reset()
-            _replay_physics(*phys, applied, np.zeros(4))
-
-        def whole_plant() -> None:
-            sim.reset()
-            _replay_plant(*plant, commands, dist, lower, upper, np.zeros(12), np.zeros(4))
-
-        out["physics_us"] = _least_us(physics_only, n, repeats)
-        out["plant_io_us"] = max(_least_us(whole_plant, n, repeats) - out["physics_us"], 0.0)
-    from quadctl.controllers import make_controller
-
-    ctrl = make_controller(result.controller, params=nominal_params(), dt=result.dt)
-    if isinstance(ctrl, CompiledController) and type(ctrl).python_only is None:
-        states, refs, u = np.ascontiguousarray(result.states), np.ascontiguousarray(result.references), np.zeros(4)
-        kernel, par = type(ctrl).kernel, ctrl.par
-        _replay_controller(kernel, ctrl.mem.copy(), par, states[:2], refs[:2], u)
-
-        def control_only() -> None:
-            ctrl.reset()
-            _replay_controller(kernel, ctrl.mem, par, states, refs, u)
-
-        out["control_us"] = _least_us(control_only, n, repeats)
-    return out
+    def control(self) -> float:
+        if self._kernel is None:
+            return float("nan")
+        self.ctrl.reset()
+        return self._timed(lambda: _replay_controller(self._kernel, self.ctrl.mem, self.ctrl.par, self.states, self.refs, np.zeros(4)))
 
 
 def run_bench(*, repeats: int = 5, controllers: list[str] | None = None, plants=PLANTS) -> tuple[float, list[BenchRow]]:
-    """Every (controller, plant) row: ``repeats`` whole flights, each paired with a bare loop just before it."""
+    """Every (controller, plant) row: ``repeats`` rounds of a bare loop, a whole flight and the replays
+    of that flight's split, one after the other (a round sees nearly one load); medians over rounds."""
     scen = get_scenario("2")
     steps = int(np.ceil(scen.duration / 0.009 - 1e-9))
     bares = [bare_step_us(steps, 1)]
@@ -175,26 +175,29 @@ def run_bench(*, repeats: int = 5, controllers: list[str] | None = None, plants=
     for name in controllers or controller_names():
         for plant in plants:
             fly(name, _WARM_UP, plant=plant)  # loads the compiled kernels (the cold start is measured on its own)
-            fly(name, "2", plant=plant)  # and the vehicle's model, as a session's second flight finds it
-            wholes, loops, walls, ratios, loop_ratios = [], [], [], [], []
+            replays = Replays(fly(name, "2", plant=plant), plant)  # and the vehicle's model, as a session's second flight finds it
+            rounds: dict[str, list[float]] = {k: [] for k in ("whole", "loop", "wall", "ratio", "loop_ratio", "physics", "plant", "control")}
             for _ in range(repeats):
                 bare = bare_step_us(steps, 1)
                 began, wall_began = time.process_time(), time.perf_counter()
                 r = fly(name, "2", plant=plant)
                 whole, wall = time.process_time() - began, time.perf_counter() - wall_began
                 bares.append(bare)
-                wholes.append(whole / len(r) * 1e6)
-                loops.append(r.info["cpu_s"] / len(r) * 1e6)
-                walls.append(wall / len(r) * 1e6)
-                ratios.append(wholes[-1] / bare)
-                loop_ratios.append(loops[-1] / bare)
-            split = replay_split(r, plant, repeats=max(2, min(repeats, 5)))
-            whole, loop = statistics.median(wholes), statistics.median(loops)
-            parts = [v for v in split.values() if v == v]
+                rounds["whole"].append(whole / len(r) * 1e6)
+                rounds["loop"].append(r.info["cpu_s"] / len(r) * 1e6)
+                rounds["wall"].append(wall / len(r) * 1e6)
+                rounds["ratio"].append(rounds["whole"][-1] / bare)
+                rounds["loop_ratio"].append(rounds["loop"][-1] / bare)
+                rounds["physics"].append(replays.physics())
+                rounds["plant"].append(replays.plant())
+                rounds["control"].append(replays.control())
+            m = {k: statistics.median(v) for k, v in rounds.items()}
+            physics = m["physics"]
+            plant_io = max(m["plant"] - physics, 0.0) if physics == physics else float("nan")
+            known = [v for v in (physics, plant_io, m["control"]) if v == v]
             rows.append(BenchRow(
-                name, plant, whole, statistics.median(ratios), statistics.median(loop_ratios),
-                split["physics_us"], split["plant_io_us"], split["control_us"], max(loop - sum(parts), 0.0),
-                (whole - loop) * len(r) / 1e3, target(name, plant), statistics.median(walls),
+                name, plant, m["whole"], m["ratio"], m["loop_ratio"], physics, plant_io, m["control"], max(m["loop"] - sum(known), 0.0),
+                (m["whole"] - m["loop"]) * len(r) / 1e3, target(name, plant), m["wall"],
             ))  # fmt: skip
     return statistics.median(bares), rows
 

@@ -176,11 +176,11 @@ def run_pipeline(
         step, compiled_loop, new = compiled_step(parts)
         if new:  # not in numba's disk cache yet: say so before the wait, once
             LOG.info("compiling the flight's step for this combination of parts once (numba, ~2-20 s; cached on disk afterwards)")
-        compile_s += _compile_now(step, (0, scratch, *args))
         if compiled_loop is None:
             python_parts.append(f"physics: {type(plant).__name__} declares no physics kernel (its step() runs in Python)")
+            compile_s += _compile_now(step, (0, scratch, *args))
             loop = python_loop(dataclasses.replace(parts, physics=physics_py), step)
-        else:
+        else:  # the loop's machine code holds the step's: the step itself is never called from Python
             loop = compiled_loop
             compile_s += _compile_now(loop, (steps, substeps, every, physics_arg, record, scratch, *args))
     began = wallclock.perf_counter()
