@@ -103,3 +103,15 @@ def test_a_flight_over_the_memory_bound_is_refused_before_it_starts(monkeypatch)
     with pytest.raises(ConfigError, match="flight memory"):
         fly("pid", "1", duration=3.0)
     assert fly("pid", "1", duration=3.0, record_every=2).ok  # fewer rows fit
+
+
+def test_quadctl_fly_keeps_every_nth_step_and_the_named_signals(tmp_path):
+    from quadctl.cli import main
+    from quadctl.result import FlightResult
+
+    path = tmp_path / "thin.npz"
+    assert main(["fly", "--controller", "pid", "--scenario", "1", "--duration", "3", "--record-every", "5", "--record-signals", "phi_d,theta_d", "--save", str(path)]) == 0
+    thin, full = FlightResult.load(path), fly("pid", "1", duration=3.0)
+    np.testing.assert_array_equal(thin.states, full.states[::5])
+    assert thin.signal_names == ("phi_d", "theta_d")
+    np.testing.assert_array_equal(thin.signals, full.signals[::5][:, [full.signal_names.index("phi_d"), full.signal_names.index("theta_d")]])
