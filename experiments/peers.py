@@ -8,7 +8,8 @@ repository and its dependencies out of quadctl's), timed by the driver script be
 In the same run, in this interpreter: the bare ``mujoco.mj_step`` Python loop over scenario 2's
 7,778 steps (70 s at 9 ms) and ``quadctl.fly("ndob-afntsm", "2")`` and ``fly("pid", "2")`` on MuJoCo
 and eq. (6), whole calls, warm. Every figure is the least of ``--repeats`` (``--peer-repeats`` for the
-peers; wall clock, the machine is shared), and each is also given as a multiple of the bare loop measured beside it.
+peers), and each is also given as a multiple of the bare loop measured beside it. Times are each process's
+CPU time (``time.process_time``): on a shared machine other processes' load does not count.
 
 The peers, as installed from the package index (``python -m venv /tmp/peers-rotorpy &&
 /tmp/peers-rotorpy/bin/pip install rotorpy``):
@@ -46,9 +47,9 @@ from importlib.metadata import version
 def flight(t_final):
     env = Environment(vehicle=Multirotor(quad_params), controller=SE3Control(quad_params),
                       trajectory=ThreeDCircularTraj(radius=np.array([1.0, 1.0, 0.0])), sim_rate=round(1 / {dt}))
-    began = time.perf_counter()
+    began = time.process_time()
     out = env.run(t_final=t_final, use_mocap=False, terminate=False, plot=False, animate_bool=False, verbose=False)
-    return time.perf_counter() - began, len(out["time"])
+    return time.process_time() - began, len(out["time"])
 
 flight(1.0)  # warm-up: imports, first calls
 times = []
@@ -71,13 +72,13 @@ def flight(t_final, hz=240):
     obs, _ = env.reset()
     action = np.zeros((1, 4))
     steps = int(t_final * hz)
-    began = time.perf_counter()
+    began = time.process_time()
     for k in range(steps):
         obs, *_ = env.step(action)
         t = k / hz
         target = np.array([np.cos(0.2 * t), np.sin(0.2 * t), 1.0])
         action[0], _, _ = ctrl.computeControlFromState(control_timestep=1 / hz, state=obs[0], target_pos=target)
-    seconds = time.perf_counter() - began
+    seconds = time.process_time() - began
     env.close()
     return seconds, steps
 
@@ -114,10 +115,10 @@ def bare_loop_s(repeats: int) -> float:
     for _ in range(repeats):
         mujoco.mj_resetData(model, data)
         data.ctrl[0] = params.hover_thrust
-        began = time.perf_counter()
+        began = time.process_time()
         for _ in range(steps):
             mujoco.mj_step(model, data)
-        times.append(time.perf_counter() - began)
+        times.append(time.process_time() - began)
     return min(times)
 
 
@@ -129,9 +130,9 @@ def quadctl_flights(repeats: int) -> list[dict]:
         fly(controller, "2", plant=plant)  # warm: kernels loaded, the vehicle's model built
         times = []
         for _ in range(repeats):
-            began = time.perf_counter()
+            began = time.process_time()
             r = fly(controller, "2", plant=plant)
-            times.append(time.perf_counter() - began)
+            times.append(time.process_time() - began)
         rows.append({"name": f"quadctl fly {controller} / {plant}", "setup": "scenario 2, 9 ms, whole fly()", "seconds": min(times), "steps": len(r)})
     return rows
 
@@ -156,7 +157,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.json:
         print(json.dumps({"python": sys.version.split()[0], "rows": rows}, indent=2))
         return 0
-    print(f"one 70 s flight, wall clock, least of {args.repeats} ({args.peer_repeats} for a peer) after a warm-up, one run; x = / the bare mj_step loop")
+    print(f"one 70 s flight, CPU time, least of {args.repeats} ({args.peer_repeats} for a peer) after a warm-up, one run; x = / the bare mj_step loop")
     print()
     print("| simulator | setup | ms per 70 s flight | x bare mj_step loop |")
     print("|---|---|---|---|")
