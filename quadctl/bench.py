@@ -16,7 +16,7 @@ Rows (scenario 2, 7,778 control steps, each registered controller on each plant 
   tables, the result). Each round runs the bare loop, the flight and its replays one after the other;
   every figure is the median over rounds.
 * **cold start**: a fresh ``python -m quadctl fly --scenario 2 --json`` with numba's cache warm, wall
-  clock, and the heavy modules that process imported (scipy among them).
+  clock and the child's CPU time, and the heavy modules that process imported (scipy among them).
 * **memory**: the peak bytes per control step of a scenario-2 flight (tracemalloc) beside
   :func:`quadctl.flight.record.flight_bytes`, for the default record and for a thinned one.
 * **sweep**: flights per second of a Monte Carlo sweep against the physics limit (:func:`sweep_row`).
@@ -212,11 +212,12 @@ def cold_start_s(repeats: int = 5) -> dict[str, object]:
     env = dict(os.environ)
     command = [sys.executable, "-m", "quadctl", "fly", "--scenario", "2", "--json"]
     subprocess.run(command, capture_output=True, env=env, check=True)  # warm numba's cache and the OS's
-    times = []
+    times, cpus = [], []
     for _ in range(repeats):
-        t = time.perf_counter()
+        t, cpu = time.perf_counter(), _children_cpu_s()
         subprocess.run(command, capture_output=True, env=env, check=True)
         times.append(time.perf_counter() - t)
+        cpus.append(_children_cpu_s() - cpu)
     code = ("import sys\nfrom quadctl.cli import main\nimport contextlib, io\n"
             "with contextlib.redirect_stdout(io.StringIO()):\n    main(['fly', '--scenario', '2', '--json'])\n"
             f"print(','.join(m for m in {_HEAVY!r} if m in sys.modules))")  # fmt: skip
@@ -225,7 +226,17 @@ def cold_start_s(repeats: int = 5) -> dict[str, object]:
     subprocess.run([sys.executable, "-c", "pass"], capture_output=True, env=env, check=True)
     python_s = time.perf_counter() - t
     return {"fly_scenario_2_s": min(times), "fly_scenario_2_median_s": statistics.median(times), "python_alone_s": python_s,
+            "fly_scenario_2_cpu_s": min(cpus),
             "heavy_modules_imported": heavy[0].split(",") if heavy and heavy[0] else []}  # fmt: skip
+
+
+def _children_cpu_s() -> float:
+    """CPU seconds (user + system) of this process's finished children: a cold start's own cost, which
+    other processes' load on a shared machine does not inflate as it does the wall clock."""
+    import resource
+
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
 
 
 def memory_per_step() -> dict[str, float]:
@@ -345,7 +356,7 @@ def format_extra(extra: dict[str, object]) -> str:
         lines.append(f"parallel: {p['jobs']} flights, {p['processes']} processes: serial {p['serial_s']:.2f} s, parallel {p['parallel_s']:.2f} s, efficiency {100 * p['efficiency']:.0f}% (the bare mj_step loop on the same processes: {100 * p['machine_efficiency']:.0f}%), identical results: {p['identical']}")
     if "cold_start" in extra:
         c = extra["cold_start"]
-        lines.append(f"cold start: `quadctl fly --scenario 2 --json` {c['fly_scenario_2_s']:.3f} s least, {c['fly_scenario_2_median_s']:.3f} s median (a bare `python -c pass` {c['python_alone_s']:.3f} s); heavy modules imported: {', '.join(c['heavy_modules_imported']) or 'none'}")
+        lines.append(f"cold start: `quadctl fly --scenario 2 --json` {c['fly_scenario_2_s']:.3f} s wall least, {c['fly_scenario_2_median_s']:.3f} s median, {c['fly_scenario_2_cpu_s']:.3f} s CPU (a bare `python -c pass` {c['python_alone_s']:.3f} s wall); heavy modules imported: {', '.join(c['heavy_modules_imported']) or 'none'}")
     if "memory" in extra:
         m = extra["memory"]
         lines.append(f"memory: {m['default_peak_bytes_per_step']:.0f} B/step peak for the default record (fly's estimate {m['default_estimate_bytes_per_step']:.0f}), {m['every_10th_no_signals_peak_bytes_per_step']:.0f} B/step every 10th step without signals (estimate {m['every_10th_no_signals_estimate_bytes_per_step']:.0f})")
