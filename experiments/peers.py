@@ -122,18 +122,21 @@ def bare_loop_s(repeats: int) -> float:
     return min(times)
 
 
-def quadctl_flights(repeats: int) -> list[dict]:
+def quadctl_flights(repeats: int, bare) -> list[dict]:
+    """quadctl's whole fly() of scenario 2 for three (controller, plant) pairs, each timed ``repeats``
+    times alternating with ``bare()`` (the bare loop); each row keeps the least of both."""
     from quadctl.runner import fly
 
     rows = []
     for controller, plant in (("ndob-afntsm", "mujoco"), ("pid", "mujoco"), ("ndob-afntsm", "analytic")):
         fly(controller, "2", plant=plant)  # warm: kernels loaded, the vehicle's model built
-        times = []
+        times, bares = [], []
         for _ in range(repeats):
+            bares.append(bare())
             began = time.process_time()
             r = fly(controller, "2", plant=plant)
             times.append(time.process_time() - began)
-        rows.append({"name": f"quadctl fly {controller} / {plant}", "setup": "scenario 2, 9 ms, whole fly()", "seconds": min(times), "steps": len(r)})
+        rows.append({"name": f"quadctl fly {controller} / {plant}", "setup": "scenario 2, 9 ms, whole fly()", "seconds": min(times), "steps": len(r), "bare_s": min(bares)})
     return rows
 
 
@@ -146,18 +149,29 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args(argv)
 
+    # Each row is held against the bare loop measured beside it (before it, and after it for a peer,
+    # whose flight takes seconds): the load of a shared machine drifts over a run.
+    steps = round(FLIGHT_S / QUADCTL_DT + 0.5)
+    rows = []
     bare = bare_loop_s(args.repeats)
-    rows = [{"name": "bare mujoco.mj_step Python loop", "setup": "models/quadrotor.xml, RK4, 9 ms", "seconds": bare, "steps": round(FLIGHT_S / QUADCTL_DT + 0.5)}]
-    rows += quadctl_flights(args.repeats)
-    rows.append(run_peer(args.rotorpy_python, ROTORPY_DRIVER, "RotorPy", args.peer_repeats))
+    rows.append({"name": "bare mujoco.mj_step Python loop", "setup": "models/quadrotor.xml, RK4, 9 ms", "seconds": bare, "steps": steps, "bare_s": bare})
+    for row in quadctl_flights(args.repeats, lambda: bare_loop_s(args.repeats)):
+        rows.append(row)
     gpd = args.gym_pybullet_drones_python
-    rows.append(run_peer(gpd, GPD_DRIVER, "gym-pybullet-drones", args.peer_repeats) if gpd else
-                {"name": "gym-pybullet-drones", "skipped": "not installable here: `pip install gym-pybullet-drones` finds no version on the package index"})  # fmt: skip
-    rows.append({"name": "(bare loop again)", "setup": "drift check", "seconds": bare_loop_s(args.repeats), "steps": rows[0]["steps"]})
+    peers = [(args.rotorpy_python, ROTORPY_DRIVER, "RotorPy"), (gpd, GPD_DRIVER, "gym-pybullet-drones")]
+    for python, driver, label in peers:
+        if label == "gym-pybullet-drones" and not python:
+            rows.append({"name": label, "skipped": "not installable here: `pip install gym-pybullet-drones` finds no version on the package index"})
+            continue
+        before = bare_loop_s(args.repeats)
+        row = run_peer(python, driver, label, args.peer_repeats)
+        row["bare_s"] = 0.5 * (before + bare_loop_s(args.repeats))
+        rows.append(row)
     if args.json:
         print(json.dumps({"python": sys.version.split()[0], "rows": rows}, indent=2))
         return 0
-    print(f"one 70 s flight, CPU time, least of {args.repeats} ({args.peer_repeats} for a peer) after a warm-up, one run; x = / the bare mj_step loop")
+    print(f"one 70 s flight, CPU time, least of {args.repeats} ({args.peer_repeats} for a peer) after a warm-up, one run;")
+    print("x = / the bare mj_step loop measured beside it")
     print()
     print("| simulator | setup | ms per 70 s flight | x bare mj_step loop |")
     print("|---|---|---|---|")
@@ -165,7 +179,7 @@ def main(argv: list[str] | None = None) -> int:
         if "skipped" in r:
             print(f"| {r['name']} | skipped: {r['skipped']} | - | - |")
         else:
-            print(f"| {r['name']} | {r['setup']} | {1e3 * r['seconds']:,.1f} | {r['seconds'] / bare:,.2f} |")
+            print(f"| {r['name']} | {r['setup']} | {1e3 * r['seconds']:,.1f} | {r['seconds'] / r['bare_s']:,.2f} |")
     return 0
 
 

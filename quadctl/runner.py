@@ -189,7 +189,7 @@ def fly(
     out = run_pipeline(plant=sim, controller=ctrl, sensors=sensors, actuators=actuators, events=events, refs=ref_array, dist=dist, steps=n,
                        substeps=substeps, control_dt=control_dt, max_position_error=limits.max_position_error, max_tilt=limits.max_tilt,
                        python=python_loop, every=record_every, kept_signals=kept)  # fmt: skip
-    record, m, rows, every = out.record[: out.rows], out.samples, out.rows, record_every
+    record, m, every = out.record[: out.rows], out.samples, record_every
     signals_at = MEASURED_AT + (12 if sensors else 0)
     wall = wallclock.perf_counter() - began - out.compile_s  # the loop and its result buffers, without compiling
     cpu = wallclock.process_time() - cpu_began  # in this process's CPU time (blind to other processes' load)
