@@ -293,3 +293,25 @@ def test_the_whole_flight_runs_as_one_compiled_loop_where_every_part_has_kernels
     for plant in ("mujoco", "mujoco-generalized", "analytic"):
         loop = fly("ndob-afntsm", SHORT, plant=plant, stages=[SensorLatency(1), TorqueLimitFault("u4", 0.5, 0.0)]).info["loop"]
         assert loop == {"compiled": True, "whole_flight": True, "python_parts": []}
+
+
+def test_a_flight_from_the_command_line_imports_neither_scipy_linalg_nor_glfw():
+    """Cold start: numba starts without its BLAS check importing scipy.linalg (quadctl.flight.jit), and a
+    fly that renders nothing skips MuJoCo's GLFW probe; a flight's kernels still load and fly."""
+    import os
+    import subprocess
+    import sys
+
+    code = (
+        "import sys, io, contextlib\n"
+        "from quadctl.cli import main\n"
+        "with contextlib.redirect_stdout(io.StringIO()):\n"
+        "    assert main(['fly', '--scenario', '1', '--duration', '3', '--json']) == 0\n"
+        "print(sorted(m for m in ('scipy.linalg', 'glfw', 'numba.np.arraymath') if m in sys.modules))\n"
+        "import numpy as np\n"
+        "from numba import njit\n"
+        "print(float(njit(lambda a, b: np.dot(a, b))(np.ones(3), np.ones(3))))\n"  # BLAS still compiles, on demand
+    )
+    env = {k: v for k, v in os.environ.items() if k != "MUJOCO_GL"}
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, check=True).stdout.split()
+    assert out[-2:] == ["['numba.np.arraymath']", "3.0"]
