@@ -155,8 +155,9 @@ def fly(
     sensed = any(stage.kind == "sensor" for stage in pipeline)
     need = flight_bytes(n, substeps, every=record_every, sensors=sensed, signals=len(kept),
                         disturbance_columns=12 if any(stage.kind == "environment" for stage in pipeline) else 6)  # fmt: skip
-    require(need <= MAX_FLIGHT_BYTES, "flight memory (duration / control_dt steps, record_every, record_signals)",
-            f"<= {MAX_FLIGHT_BYTES / 2**30:g} GiB, i.e. at most about {MAX_FLIGHT_BYTES // max(need // max(n, 1), 1):,} control steps as recorded", f"{n:,} steps ({need / 2**30:.2f} GiB)")  # fmt: skip
+    require(need <= MAX_FLIGHT_BYTES, "flight size (duration / control_dt steps)",
+            f"<= {MAX_FLIGHT_BYTES / 2**30:g} GiB of record, i.e. at most about {MAX_FLIGHT_BYTES // max(need // max(n, 1), 1):,} control steps as recorded (record_every and record_signals keep fewer)",
+            f"{n:,} steps ({need / 2**30:.2f} GiB)")  # fmt: skip
     vehicle = vehicle_for_flight(nominal, inertia_variation=inertia_variation, mass_variation=mass_variation, seed=seed)
     sim = make_plant(plant, params=vehicle, timestep=physics_dt)
     ctrl.reset()
