@@ -13,7 +13,7 @@ from quadctl.controllers import BUILTIN_CONTROLLERS, Controller, make_controller
 from quadctl.controllers.double_loop import SIGNALS_START
 from quadctl.errors import ConfigError
 from quadctl.flight.record import RECORD, divergence_code
-from quadctl.flight.step import StepShape, step_source
+from quadctl.flight.step import StepShape, loop_source, step_source
 from quadctl.layout import index_layout, names_of
 from quadctl.plant import PLANTS, MujocoPlant, register_plant
 from quadctl.runner import DivergenceLimits, SensorNoise, fly, nominal_params
@@ -214,10 +214,14 @@ def test_which_flights_take_the_compiled_step():
 
 
 def test_the_step_source_is_one_order_of_operations():
-    src = step_source(StepShape(sensors=2, actuators=1, plant_arrays=3, compiled_controller=True))
-    order = ["applied(", "measure(", "divergence_code(", "sensor0(", "sensor1(", "controller(", "actuator0(", "clamp_command(", "actuate(", "disturb("]
+    shape = StepShape(sensors=2, actuators=1, plant_arrays=3, compiled_controller=True)
+    src = step_source(shape)
+    order = ["measure(", "divergence_code(", "sensor0(", "sensor1(", "controller(", "actuator0(", "clamp_command(", "actuate(", "disturb("]
     positions = [src.index(call) for call in order]
     assert positions == sorted(positions)
+    loop = loop_source(shape)  # then the physics step(s), then what they applied, into the same row
+    assert loop.index("control_step(") < loop.index("physics(") < loop.index("applied(pa, row[")
+    assert "applied(" not in src and "record" not in src  # the step sees its row only
 
 
 def test_a_stage_without_kernel_or_apply_is_refused_clearly():
@@ -289,3 +293,25 @@ def test_the_whole_flight_runs_as_one_compiled_loop_where_every_part_has_kernels
     for plant in ("mujoco", "mujoco-generalized", "analytic"):
         loop = fly("ndob-afntsm", SHORT, plant=plant, stages=[SensorLatency(1), TorqueLimitFault("u4", 0.5, 0.0)]).info["loop"]
         assert loop == {"compiled": True, "whole_flight": True, "python_parts": []}
+
+
+def test_a_flight_from_the_command_line_imports_neither_scipy_linalg_nor_glfw():
+    """Cold start: numba starts without its BLAS check importing scipy.linalg (quadctl.flight.jit), and a
+    fly that renders nothing skips MuJoCo's GLFW probe; a flight's kernels still load and fly."""
+    import os
+    import subprocess
+    import sys
+
+    code = (
+        "import sys, io, contextlib\n"
+        "from quadctl.cli import main\n"
+        "with contextlib.redirect_stdout(io.StringIO()):\n"
+        "    assert main(['fly', '--scenario', '1', '--duration', '3', '--json']) == 0\n"
+        "print(sorted(m for m in ('scipy.linalg', 'glfw', 'numba.np.arraymath') if m in sys.modules))\n"
+        "import numpy as np\n"
+        "from numba import njit\n"
+        "print(float(njit(lambda a, b: np.dot(a, b))(np.ones(3), np.ones(3))))\n"  # BLAS still compiles, on demand
+    )
+    env = {k: v for k, v in os.environ.items() if k != "MUJOCO_GL"}
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, check=True).stdout.split()
+    assert out[-2:] == ["['numba.np.arraymath']", "3.0"]
