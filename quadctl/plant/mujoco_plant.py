@@ -152,7 +152,7 @@ def compiled_model(variant: str, params: VehicleParams | None, timestep: float) 
     last few vehicles' compiled models are kept (per version of the model file), since compiling one
     costs more than a short flight's physics and a session flies the same vehicle again and again
     (controllers compared, a figure's flights); a Monte Carlo draw of a new vehicle compiles its own."""
-    path = model_path(variant)
+    path = model_path(variant, params.name) if params is not None else model_path(variant)
     key = (variant, str(path), path.stat().st_mtime_ns, params, float(timestep))
     built = _MODELS.get(key)
     if built is None:
