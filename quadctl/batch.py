@@ -8,6 +8,8 @@ import dataclasses
 import functools
 import os
 import signal
+import sys
+import time
 from collections.abc import Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
@@ -17,6 +19,7 @@ from typing import Any
 
 import numpy as np
 
+from quadctl.bounds import MAX_PROCESSES, check_processes
 from quadctl.result import _ARRAYS, FlightResult
 
 
@@ -76,11 +79,29 @@ def _named_duration(name: str) -> float:
         return 0.0
 
 
-def _init_worker() -> None:
-    """Workers leave Ctrl-C to the parent, which keeps what finished (no traceback per worker), and load
-    the flight path (imports, compiled kernels) once, before their first flight."""
+def _init_worker(parent: int) -> None:
+    """Workers leave Ctrl-C to the parent, which keeps what finished (no traceback per worker), end with
+    their parent however it ends (SIGKILL included: Linux's parent-death signal), and load the flight
+    path (imports, compiled kernels) once, before their first flight. SIGTERM keeps its default action,
+    so the parent can stop a worker in the middle of a compiled flight."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    _die_with(parent)
     import quadctl.runner  # noqa: F401
+
+
+def _die_with(parent: int) -> None:
+    if not sys.platform.startswith("linux"):
+        return
+    import ctypes
+
+    PR_SET_PDEATHSIG = 1
+    try:
+        ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, int(signal.SIGKILL), 0, 0, 0)
+    except (OSError, AttributeError):  # no prctl: the parent's own clean-up still stops the workers
+        return
+    if os.getppid() != parent:  # the parent died before the request took hold
+        os._exit(1)
 
 
 _POOLS: dict[int, ProcessPoolExecutor] = {}
@@ -91,8 +112,27 @@ def _pool(workers: int) -> ProcessPoolExecutor:
     and imports again (about half a second each, several flights' worth)."""
     pool = _POOLS.get(workers)
     if pool is None:
-        pool = _POOLS[workers] = ProcessPoolExecutor(max_workers=workers, initializer=_init_worker)
+        pool = _POOLS[workers] = ProcessPoolExecutor(max_workers=workers, initializer=_init_worker, initargs=(os.getpid(),))
     return pool
+
+
+def stop_pool(workers: int) -> None:
+    """Stop a pool's workers now, flights in progress included (SIGTERM, then SIGKILL after 1 s): what
+    an interrupt needs, where ``shutdown`` would wait for the running flights to end."""
+    pool = _POOLS.pop(workers, None)
+    if pool is None:
+        return
+    processes = list(getattr(pool, "_processes", {}).values())  # CPython's executor keeps them here (3.8-3.13)
+    for proc in processes:
+        if proc.is_alive():
+            proc.terminate()
+    pool.shutdown(wait=False, cancel_futures=True)
+    deadline = time.monotonic() + 1.0
+    for proc in processes:
+        proc.join(max(0.0, deadline - time.monotonic()))
+        if proc.is_alive():
+            proc.kill()
+            proc.join(1.0)
 
 
 @atexit.register
@@ -103,7 +143,8 @@ def shutdown_pools() -> None:
 
 
 def fly_many(jobs: Sequence[dict[str, Any]], *, processes: int | None = None) -> list[FlightResult]:
-    """Fly every job (keyword arguments of :func:`quadctl.runner.fly`); ``processes`` 1 runs serially."""
+    """Fly every job (keyword arguments of :func:`quadctl.runner.fly`); ``processes`` 1 runs serially,
+    None on every core, at most :data:`quadctl.bounds.MAX_PROCESSES`."""
     results: list[FlightResult | None] = [None] * len(jobs)
     for i, result in iter_flights(jobs, processes=processes):
         results[i] = result
@@ -112,8 +153,9 @@ def fly_many(jobs: Sequence[dict[str, Any]], *, processes: int | None = None) ->
 
 def iter_flights(jobs: Sequence[dict[str, Any]], *, processes: int | None = None) -> Iterator[tuple[int, FlightResult]]:
     """Yield ``(job index, result)`` as each flight finishes, so a caller keeps what is done when
-    interrupted. Closing the iterator early (or Ctrl-C) cancels the flights not yet started."""
-    processes = processes or os.cpu_count() or 1
+    interrupted. Closing the iterator early cancels the flights not yet started and lets the running
+    ones finish; an interrupt (Ctrl-C, SIGTERM: KeyboardInterrupt) stops the workers at once."""
+    processes = check_processes(processes) or min(os.cpu_count() or 1, MAX_PROCESSES)
     if processes == 1 or len(jobs) <= 1:
         for i, job in enumerate(jobs):
             yield i, _fly_job(job)
@@ -131,9 +173,21 @@ def iter_flights(jobs: Sequence[dict[str, Any]], *, processes: int | None = None
     except BrokenProcessPool:
         _POOLS.pop(processes, None)  # a worker died: the next batch starts a new pool
         raise
-    finally:
-        for future in pending:  # closed early or Ctrl-C: flights not started are dropped
+    except KeyboardInterrupt:  # the flights done are the caller's already; no worker is left running
+        stop_pool(processes)
+        raise
+    finally:  # closed early or interrupted: flights not started are dropped, blocks of the others freed
+        for future in pending:
             future.cancel()
-        for future in pending:  # those running finish; their blocks are freed
-            if not future.cancelled() and future.exception() is None:
-                _from_shared(future.result())
+            future.add_done_callback(_free_block)  # now if done, else when its flight ends (never blocks here)
+
+
+def _free_block(future) -> None:
+    if not future.cancelled() and future.exception() is None:
+        _from_shared(future.result())
+
+
+def stop_all_pools() -> None:
+    """Stop every pool's workers now (an interrupt that reached the caller between two results)."""
+    for workers in list(_POOLS):
+        stop_pool(workers)

@@ -5,11 +5,11 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from quadctl import __version__
-from quadctl.errors import QuadctlError
+from quadctl.errors import ConfigError, QuadctlError
 from quadctl.montecarlo.cli import add_arguments as add_montecarlo_arguments
 from quadctl.montecarlo.cli import add_perturbation_arguments
 
@@ -20,7 +20,7 @@ class _Parser(argparse.ArgumentParser):
 
 
 def _add_flight_options(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--plant", default="mujoco", help="a registered plant: mujoco (default), rotors, analytic (eq. (6)), newton-euler, or a user's (quadctl list)")
+    p.add_argument("--plant", default=None, help="a registered plant: mujoco (default), rotors, analytic (eq. (6)), newton-euler, or a user's (quadctl list)")
     p.add_argument("--start", default="origin", help="origin (default: at rest at 0) or reference (at rest on the first reference point)")
     p.add_argument("--seed", type=int, default=0, help="seed of the inertia draw (default 0)")
     p.add_argument("--inertia-variation", type=float, default=0.3, help="per-axis uniform inertia variation (default 0.3, the paper's 30%%)")
@@ -90,23 +90,38 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    """Run one command. User errors: one line, exit 2. SIGINT / SIGTERM: what finished is kept, one line,
+    exit 130 / 143 (quadctl.interrupts)."""
+    from quadctl import interrupts
+
     parser = build_parser()
     args = parser.parse_args(argv)
     _notices_to_stderr()
     try:
-        return COMMANDS[args.command](args)
+        with interrupts.handle():
+            from quadctl.gl_check import check_mujoco_gl_variable
+
+            check_mujoco_gl_variable()  # before anything imports mujoco, which would refuse to load
+            return COMMANDS[args.command](args)
     except QuadctlError as exc:
         if args.debug:
             raise
-        print(f"quadctl: error: {exc}", file=sys.stderr)
+        print(f"quadctl: error: {_one_line(exc)}", file=sys.stderr)
         return 2
     except BrokenPipeError:  # output piped into head & co.
         sys.stderr.close()
         return 0
     except KeyboardInterrupt as exc:
-        detail = f" ({exc})" if str(exc) else ""
+        if "quadctl.batch" in sys.modules:  # no flight left running in a worker
+            sys.modules["quadctl.batch"].stop_all_pools()
+        detail = f" ({_one_line(exc)})" if str(exc) and str(exc) not in ("SIGINT", "SIGTERM") else ""
         print(f"quadctl: interrupted; results written so far are kept{detail}", file=sys.stderr)
-        return 130
+        return interrupts.exit_code()
+
+
+def _one_line(exc: BaseException) -> str:
+    """A message as one line (a file's content quoted in it may hold newlines)."""
+    return " ".join(str(exc).split("\n"))
 
 
 def list_entries() -> dict:
@@ -145,7 +160,7 @@ def _notices_to_stderr() -> None:
 def cmd_list(args: argparse.Namespace) -> int:
     entries = list_entries()
     if args.json:
-        print(json.dumps(entries))
+        print(dumps_strict(entries))
         return 0
     sections = (("controllers", "controllers (quadctl fly --controller NAME):"), ("scenarios", "scenarios (--scenario NAME, or a .toml file):"),
                 ("stages", "stages (--stage NAME:param=value,...):"), ("fault_cases", "fault cases (quadctl fly --fault NAME):"))  # fmt: skip
@@ -169,7 +184,7 @@ def _flight_kwargs(args: argparse.Namespace) -> dict:
     from quadctl.stages import parse_stage
 
     kwargs = dict(
-        plant=args.plant,
+        plant=args.plant or "mujoco",
         start=args.start,
         seed=args.seed,
         inertia_variation=args.inertia_variation,
@@ -193,6 +208,11 @@ def _gain_settings(args: argparse.Namespace) -> dict:
     if settings:
         make_gains(args.controller, **settings)  # every value checked now, not after a flight
     return settings
+
+
+def dumps_strict(obj) -> str:
+    """JSON that every parser reads: NaN and infinities as null (``allow_nan=False`` proves none is left)."""
+    return json.dumps(_strict(obj), allow_nan=False)
 
 
 def _strict(obj):
@@ -241,11 +261,15 @@ def format_metrics_table(result) -> str:
     lines.append("  ESI (eq. 80):  " + "  ".join(f"{k}={_number(v)}" for k, v in m.esi.items()))
     lines.append("  IAU (eq. 81):  " + "  ".join(f"{k}={_number(v)}" for k, v in m.iau.items()))
     lines.append("  IADU (eq. 81): " + "  ".join(f"{k}={_number(v)}" for k, v in m.iadu.items()))
-    saturated = "n/a (the controller declares no unsaturated signals)" if m.saturated_fraction != m.saturated_fraction else f"{100 * m.saturated_fraction:.1f}% of steps"
+    saturated = f"{100 * m.saturated_fraction:.1f}% of steps"
+    if m.saturated_fraction != m.saturated_fraction:
+        saturated = "n/a (no sample)" if len(result) == 0 else "n/a (the controller declares no unsaturated signals)"
     compiling = result.info.get("compile_s", 0.0)
     timing = f"flight {result.info['wall_s']:.2f} s wall" + (f" (+{compiling:.2f} s compiling or loading its step once)" if compiling > 0.05 else "")
     lines.append(f"  max position error {_number(m.max_position_error)} m, saturated {saturated}, {timing}")
-    if any(v != v for v in m.esi.values()):
+    if m.esi["x"] != m.esi["x"]:  # position errors always exist: no sample fell in a steady window
+        lines.append("  n/a: no sample in the steady windows (Remark 6): the flight ended before them")
+    elif any(v != v for v in m.esi.values()):
         lines.append("  n/a: the controller declares no signal of that role (quadctl.signals), e.g. no desired attitude")
     if not result.info.get("loop", {}).get("compiled", True):
         lines.append("  flown on the Python loop: " + "; ".join(result.info["loop"]["python_parts"]))
@@ -253,23 +277,24 @@ def format_metrics_table(result) -> str:
 
 
 def cmd_fly(args: argparse.Namespace) -> int:
+    from quadctl import interrupts
+    from quadctl.errors import require
     from quadctl.runner import fly
 
     width, height = _parse_size(args.size)  # validate every option before flying
-    from quadctl.errors import require
-
     require(args.dpi is None or 10 <= args.dpi <= 1200, "--dpi", "an integer in [10, 1200]", args.dpi)
     kwargs = _flight_kwargs(args)
     if args.fault:
         from quadctl.faults import fault_case
 
         faults, plant = fault_case(args.fault)
+        if args.plant is not None and args.plant != plant:
+            raise ConfigError(f"--fault {args.fault} flies the {plant!r} plant (its faults act there), got --plant {args.plant}: drop --plant or give --plant {plant}")
         kwargs.update(faults=faults, plant=plant)
     if args.rerun and args.rerun.suffix != ".rrd":
-        from quadctl.errors import ConfigError
-
         raise ConfigError(f"--rerun must name a .rrd file, got {str(args.rerun)!r}")
-    if args.video:  # camera, fps and size checked before flying, not after
+    if args.video:  # camera, fps, size and OpenGL checked before flying, not after
+        from quadctl.gl_check import check_offscreen_gl
         from quadctl.video import check_options
 
         check_options(camera=args.camera, fps=args.fps, width=width, height=height, plant=kwargs["plant"])
@@ -285,32 +310,74 @@ def cmd_fly(args: argparse.Namespace) -> int:
     settings = _gain_settings(args)
     if settings:
         kwargs["set_gains"] = settings
-    result = fly(args.controller, args.scenario, **kwargs)
-    written: list[Path] = []
+    _check_fly_outputs(args, kwargs)
+    if args.video:
+        check_offscreen_gl()
+    with interrupts.dying():  # one flight, nothing written yet: a signal ends it at once, even in compiled code
+        result = fly(args.controller, args.scenario, **kwargs)
+    writers = []
     if args.save:
-        written.append(result.save(args.save))
+        writers.append((args.save, lambda: [result.save(args.save)]))
     if args.plot:
         from quadctl.plots import write_figures
 
-        written += write_figures({result.controller: result}, args.plot, format=args.figure_format, dpi=args.dpi)
+        writers.append((args.plot, lambda: write_figures({result.controller: result}, args.plot, format=args.figure_format, dpi=args.dpi)))
     if args.rerun:
         from quadctl.recording import record_rerun
 
-        written.append(record_rerun(result, args.rerun))
+        writers.append((args.rerun, lambda: [record_rerun(result, args.rerun)]))
     if args.video:
         from quadctl.video import render_video
 
-        written.append(render_video(result, args.video, camera=args.camera, fps=args.fps, width=width, height=height))
+        writers.append((args.video, lambda: [render_video(result, args.video, camera=args.camera, fps=args.fps, width=width, height=height)]))
     if args.json:
-        print(json.dumps(_metrics_json(result) if sample is None else {**_metrics_json(result), "sample": sample}))
+        print(dumps_strict(_metrics_json(result) if sample is None else {**_metrics_json(result), "sample": sample}))
     elif sample is None:
         print(format_metrics_table(result))
     else:
         from quadctl.montecarlo.cli import format_sample
 
         print(format_metrics_table(result) + "\n" + format_sample(sample))
-    _list_written(written)
+    sys.stdout.flush()  # the result is out before the files: a failed write loses no number
+    _list_written(write_outputs(writers))
     return 0 if result.ok else 1
+
+
+def _check_fly_outputs(args: argparse.Namespace, kwargs: dict) -> None:
+    """Every output path of ``fly`` writable, with room for about what it will hold, before the flight."""
+    from quadctl.atomic import check_output
+    from quadctl.runner import flight_bytes
+    from quadctl.scenarios import get_scenario
+
+    if not (args.save or args.plot or args.rerun or args.video):
+        return
+    duration = kwargs.get("duration") or get_scenario(args.scenario).duration
+    control_dt = kwargs.get("control_dt") or kwargs.get("physics_dt", 0.009)
+    steps, _ = flight_bytes(duration, control_dt, 1)
+    if args.save:
+        check_output(args.save, "--save", need_bytes=steps * 8 * (12 + 12 + 4 + 4 + 6 + 1 + 64))  # uncompressed arrays: an upper bound
+    if args.plot:
+        check_output(args.plot, "--plot", directory=True, need_bytes=8 * 2**20)
+    if args.rerun:
+        check_output(args.rerun, "--rerun", need_bytes=steps * 2048)  # ~2 kB a step (scenario 2: 15 MB for 7,778 steps)
+    if args.video:
+        check_output(args.video, "--video", need_bytes=int(duration * args.fps) * 4096)
+
+
+def write_outputs(writers: Sequence[tuple[Path, Callable[[], list[Path]]]]) -> list[Path]:
+    """Run each writer (each writes atomically); a write that fails at the end (a disk that filled up
+    during the flight) is one ConfigError line naming it and what was written before it."""
+    from quadctl.atomic import write_failed
+
+    written: list[Path] = []
+    for path, write in writers:
+        try:
+            written += write()
+        except OSError as exc:
+            error = write_failed(path, exc)
+            done = f"; written: {', '.join(str(p) for p in written)}" if written else ""
+            raise ConfigError(f"{error}{done}") from None
+    return written
 
 
 def _list_written(paths: Sequence[Path]) -> None:
@@ -324,8 +391,6 @@ def _list_written(paths: Sequence[Path]) -> None:
 
 
 def _parse_size(text: str) -> tuple[int, int]:
-    from quadctl.errors import ConfigError
-
     try:
         w, h = (int(v) for v in text.lower().split("x"))
     except ValueError:
@@ -351,7 +416,10 @@ def format_comparison(results: dict) -> str:
         lines.append(s.ljust(8) + "".join((_sig(vals[n]) + ("*" if n == best else " ")).rjust(width) for n in names))
     cols = [("IAU", "u2"), ("IAU", "u3"), ("IAU", "u4"), ("IADU", "u2"), ("IADU", "u3"), ("IADU", "u4")]
     lines += ["", "Table 3: IAU (eq. 81, N m s) and IADU (eq. 81, N m) of the applied torques", "method".ljust(width) + "".join(f"{k} {u}".rjust(12) for k, u in cols)]
-    best = {c: min(names, key=lambda n: getattr(metrics[n], c[0].lower())[c[1]]) for c in cols}
+    best = {}
+    for c in cols:
+        finite = [n for n in names if getattr(metrics[n], c[0].lower())[c[1]] == getattr(metrics[n], c[0].lower())[c[1]]]
+        best[c] = min(finite, key=lambda n: getattr(metrics[n], c[0].lower())[c[1]]) if finite else None
     for n in names:
         cells = []
         for c in cols:
@@ -371,26 +439,47 @@ def _sig(v: float) -> str:
 
 
 def cmd_compare(args: argparse.Namespace) -> int:
-    from quadctl.batch import fly_many
+    from quadctl.batch import iter_flights
+    from quadctl.bounds import check_processes
     from quadctl.reproduce import controllers_in_paper_order
 
+    processes = check_processes(args.processes, "--processes")
     names = controllers_in_paper_order()
-    runs = fly_many([dict(controller=n, scenario=args.scenario, **_flight_kwargs(args)) for n in names], processes=args.processes)
-    results = dict(zip(names, runs))
-    if args.json:
-        print(json.dumps({n: _metrics_json(r) for n, r in results.items()}))
-    else:
-        print(format_comparison(results))
+    jobs = [dict(controller=n, scenario=args.scenario, **_flight_kwargs(args)) for n in names]
+    results: dict = {}
+    try:
+        for i, result in iter_flights(jobs, processes=processes):
+            results[names[i]] = result
+    except KeyboardInterrupt:  # keep what finished: its table, then one line on stderr
+        if results:
+            _print_comparison({n: results[n] for n in names if n in results}, args.json)
+        raise KeyboardInterrupt(f"{len(results)} of {len(names)} flights finished; their table is above") from None
+    _print_comparison({n: results[n] for n in names}, args.json)
     return 0
 
 
+def _print_comparison(results: dict, as_json: bool) -> None:
+    print(dumps_strict({n: _metrics_json(r) for n, r in results.items()}) if as_json else format_comparison(results), flush=True)
+
+
 def cmd_reproduce(args: argparse.Namespace) -> int:
-    from quadctl.reproduce import write_reproduction
+    from quadctl.atomic import check_output
+    from quadctl.bounds import check_processes
+    from quadctl.reproduce import QUICK_VIDEO_OPTIONS, write_reproduction
 
-    from quadctl.reproduce import QUICK_VIDEO_OPTIONS
+    processes = check_processes(args.processes, "--processes")
+    check_output(args.out, "--out", directory=True, need_bytes=(60 if args.quick else 200) * 2**20)
+    if not args.no_video:
+        from quadctl.gl_check import check_offscreen_gl
 
+        check_offscreen_gl()
     kwargs = dict(timings=("zoh",), starts=("origin",), video_options=QUICK_VIDEO_OPTIONS) if args.quick else {}
-    rep, path = write_reproduction(args.out, processes=args.processes, videos=not args.no_video, progress=not args.no_progress, **kwargs)
+    try:
+        rep, path = write_reproduction(args.out, processes=processes, videos=not args.no_video, progress=not args.no_progress, **kwargs)
+    except OSError as exc:  # the device filled up while writing: each file is whole or absent
+        from quadctl.atomic import write_failed
+
+        raise write_failed(Path(exc.filename or args.out), exc) from None
     print(rep.markdown)
     _list_written([path, *sorted(p for p in Path(args.out).glob("*") if p.is_file() and p != path),
                    *sorted((Path(args.out) / "figures").glob("*"))])  # fmt: skip

@@ -101,7 +101,10 @@ def load_gains_file(path: str | Path, controller: str, defaults: Any) -> dict[st
     size = path.stat().st_size
     if size > MAX_GAINS_FILE_BYTES:
         raise ConfigError(f"gains file {str(path)!r} must be at most {MAX_GAINS_FILE_BYTES} bytes, got {size}")
-    text = path.read_text(encoding="utf-8")
+    try:
+        text = path.read_text(encoding="utf-8")
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f"gains file {str(path)!r} must be UTF-8 text, got byte 0x{exc.object[exc.start]:02x} at offset {exc.start}") from None
     try:
         doc = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:

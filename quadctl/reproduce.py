@@ -13,6 +13,7 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
+from quadctl.atomic import atomic_path
 from quadctl.batch import iter_flights
 from quadctl.controllers import controller_names
 from quadctl.metrics import ESI_STATES
@@ -204,7 +205,8 @@ def write_reproduction(
         save_partial(stop, out / "partial")
         raise
     path = out / "tables.md"
-    path.write_text(rep.markdown)
+    with atomic_path(path) as tmp:
+        tmp.write_text(rep.markdown)
     scenarios = list(dict.fromkeys(k[0] for k in rep.results))
     timings = list(dict.fromkeys(k[1] for k in rep.results))
     start = next(iter(rep.results))[2]

@@ -7,6 +7,8 @@ from __future__ import annotations
 
 import json
 import math
+import zipfile
+import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -132,13 +134,15 @@ class FlightResult:
         windows = [tuple(w) for w in self.info.get("steady_windows", [(0.0, math.inf)])]
         mask = window_mask(self.time, windows)
         errors = self.tracking_errors()
-        esi_values = {k: esi(v, self.dt, mask) for k, v in errors.items()}
+        # No sample in the steady windows (a flight that diverged before them): not available, not 0.
+        esi_values = {k: esi(v, self.dt, mask) if mask.any() else math.nan for k, v in errors.items()}
         u = dict(zip(INPUTS, self.applied.T))
+        flown = len(self) > 0
         pos_err = np.linalg.norm(self.position - self.reference_position, axis=1)
         return Metrics(
             esi=esi_values,
-            iau={k: iau(v, self.dt) for k, v in u.items()},
-            iadu={k: iadu(v) for k, v in u.items()},
+            iau={k: iau(v, self.dt) if flown else math.nan for k, v in u.items()},
+            iadu={k: iadu(v) if flown else math.nan for k, v in u.items()},
             max_position_error=float(pos_err[mask].max()) if mask.any() else float("nan"),
             saturated_fraction=self._saturated_fraction(),
         )
@@ -148,7 +152,7 @@ class FlightResult:
         ``virtual_input_unsaturated``/``virtual_input`` and ``unsaturated_command`` signals; NaN when it
         declares none of them (not available: never guessed from zeros)."""
         if len(self) == 0:
-            return 0.0
+            return math.nan
         hit, seen = np.zeros(len(self), dtype=bool), False
         for axis in ("x", "y", "z"):
             star, sat = self.signal_for("virtual_input_unsaturated", axis), self.signal_for("virtual_input", axis)
@@ -179,7 +183,11 @@ class FlightResult:
         return pd.DataFrame(columns).set_index("time")
 
     def save(self, path: str | Path) -> Path:
-        """Write an .npz holding every array and the metadata (JSON); :meth:`load` reads it back."""
+        """Write an .npz holding every array and the metadata (JSON); :meth:`load` reads it back. The file
+        is written beside ``path`` and renamed into place (:func:`quadctl.atomic.atomic_path`): a failed
+        save (a full disk, an interrupt) leaves the earlier file at ``path`` as it was."""
+        from quadctl.atomic import atomic_path
+
         path = Path(path)
         meta = {
             "controller": self.controller,
@@ -191,26 +199,124 @@ class FlightResult:
             "failure": self.failure,
             "info": self.info,
         }
-        with path.open("wb") as fh:
-            extra = {} if self.measured is None else {"measured": self.measured}
+        extra = {} if self.measured is None else {"measured": self.measured}
+        with atomic_path(path) as tmp, tmp.open("wb") as fh:
             np.savez_compressed(fh, meta=np.array(json.dumps(meta)), **{k: getattr(self, k) for k in _ARRAYS}, **extra)
         return path
 
     @classmethod
     def load(cls, path: str | Path) -> FlightResult:
+        """Read a result :meth:`save` wrote. Anything else (not a zip, a member missing, arrays of other
+        shapes or lengths, metadata of other types, declared sizes beyond :data:`MAX_LOAD_BYTES`) is one
+        :class:`~quadctl.errors.ConfigError` naming the file and the problem, raised before the arrays
+        are read (an array's size is checked from its header, not by decompressing it)."""
         path = Path(path)
         if not path.is_file():
             raise ConfigError(f"result file {str(path)!r} does not exist")
-        with np.load(path, allow_pickle=False) as z:
-            meta = json.loads(str(z["meta"]))
-            arrays = {k: z[k] for k in _ARRAYS}
-            if "measured" in z.files:
-                arrays["measured"] = z["measured"]
-        if "signal_spec" in meta:
-            meta["signal_spec"] = tuple(Signal.from_dict(d) for d in meta["signal_spec"])
-        else:  # written before signals had roles: names only, read by no metric
-            meta["signal_spec"] = tuple(Signal(n) for n in meta.pop("signal_names"))
-        return cls(**meta, **arrays)
+        try:
+            return _read_npz(cls, path)
+        except _Malformed as exc:
+            raise ConfigError(f"result file {str(path)!r} is not a quadctl result: {exc}") from None
+        except (zipfile.BadZipFile, zlib.error, EOFError, ValueError, OSError) as exc:  # the zip or an .npy inside it
+            raise ConfigError(f"result file {str(path)!r} is not a quadctl result: {type(exc).__name__}: {exc}"[:400]) from None
+
+
+#: The most a loaded result may declare (its arrays' sizes from their headers): what fly() may produce.
+MAX_LOAD_BYTES = 2 * 2**30
+MAX_META_CHARS = 16 * 2**20
+_WIDTHS = {"states": len(STATE_FIELDS), "references": len(REFERENCE_FIELDS), "commands": len(COMMAND_FIELDS),
+           "applied": len(COMMAND_FIELDS), "disturbances": len(DISTURBANCE_FIELDS), "measured": len(STATE_FIELDS)}  # fmt: skip
+
+
+class _Malformed(Exception):
+    """A result file's content is not what save() writes."""
+
+
+def _header(zf: zipfile.ZipFile, name: str) -> tuple[tuple[int, ...], np.dtype]:
+    """Shape and dtype of member ``name``.npy from its header, without reading its data."""
+    member = f"{name}.npy"
+    if member not in zf.namelist():
+        raise _Malformed(f"no array {name!r}")
+    with zf.open(member) as fh:
+        version = np.lib.format.read_magic(fh)
+        read = {(1, 0): np.lib.format.read_array_header_1_0, (2, 0): np.lib.format.read_array_header_2_0}.get(version)
+        if read is None:
+            raise _Malformed(f"array {name!r} has .npy format version {version}")
+        shape, _, dtype = read(fh, max_header_size=10_000)
+    return tuple(shape), dtype
+
+
+def _meta(zf: zipfile.ZipFile) -> dict[str, Any]:
+    shape, dtype = _header(zf, "meta")
+    if shape != () or dtype.kind != "U" or dtype.itemsize > 4 * MAX_META_CHARS:
+        raise _Malformed(f"meta must be one JSON string of at most {MAX_META_CHARS:,} characters, got dtype {dtype} shape {shape}")
+    with zf.open("meta.npy") as fh:
+        text = str(np.lib.format.read_array(fh, allow_pickle=False))
+    try:
+        meta = json.loads(text)
+    except RecursionError:
+        raise _Malformed("meta JSON is nested too deeply") from None
+    except json.JSONDecodeError as exc:
+        raise _Malformed(f"meta is not JSON ({exc})") from None
+    if not isinstance(meta, dict):
+        raise _Malformed(f"meta must be a JSON object, got {type(meta).__name__}")
+    for key, kind in (("controller", str), ("scenario", str), ("plant", str), ("status", str), ("info", dict)):
+        if not isinstance(meta.get(key), kind):
+            raise _Malformed(f"meta {key!r} must be a {'string' if kind is str else 'JSON object'}, got {type(meta.get(key)).__name__}")
+    if meta["status"] not in ("ok", "diverged"):
+        raise _Malformed(f"meta 'status' must be 'ok' or 'diverged', got {meta['status']!r}"[:200])
+    dt = meta.get("dt")
+    if isinstance(dt, bool) or not isinstance(dt, (int, float)) or not (math.isfinite(dt) and dt > 0):
+        raise _Malformed(f"meta 'dt' must be a number > 0, got {dt!r}"[:200])
+    failure = meta.get("failure")
+    if failure is not None and not (isinstance(failure, dict) and isinstance(failure.get("message"), str) and _is_number(failure.get("time"), finite=False)):
+        raise _Malformed("meta 'failure' must be null or an object with a 'message' string and a 'time' number")
+    windows = meta["info"].get("steady_windows", [])
+    if not (isinstance(windows, list) and all(isinstance(w, list) and len(w) == 2 and all(_is_number(v) for v in w) for w in windows)):
+        raise _Malformed("meta info 'steady_windows' must be a list of [start, end] numbers")
+    if "signal_spec" in meta:
+        specs = meta["signal_spec"]
+        ok = isinstance(specs, list) and all(isinstance(d, dict) and isinstance(d.get("name"), str) for d in specs)
+        if not ok:
+            raise _Malformed("meta 'signal_spec' must be a list of objects with a 'name'")
+        try:
+            meta["signal_spec"] = tuple(Signal.from_dict(d) for d in specs)
+        except (TypeError, ValueError, KeyError, ConfigError) as exc:
+            raise _Malformed(f"meta 'signal_spec': {exc}"[:300]) from None
+    else:  # written before signals had roles: names only, read by no metric
+        names = meta.get("signal_names")
+        if not (isinstance(names, list) and all(isinstance(n, str) for n in names)):
+            raise _Malformed("meta has neither 'signal_spec' nor a list of 'signal_names'")
+        meta["signal_spec"] = tuple(Signal(n) for n in names)
+    return {k: meta[k] for k in ("controller", "scenario", "plant", "dt", "signal_spec", "status", "info")} | {"failure": failure}
+
+
+def _is_number(v: Any, *, finite: bool = True) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and (math.isfinite(v) or not finite)
+
+
+def _read_npz(cls: type[FlightResult], path: Path) -> FlightResult:
+    with zipfile.ZipFile(path) as zf:
+        meta = _meta(zf)
+        names = [*_ARRAYS, *(("measured",) if "measured.npy" in zf.namelist() else ())]
+        headers = {name: _header(zf, name) for name in names}
+        if len(headers["time"][0]) != 1:
+            raise _Malformed(f"time must be one column, got shape {headers['time'][0]}")
+        n = headers["time"][0][0]
+        widths = {**_WIDTHS, "signals": len(meta["signal_spec"])}
+        total = 0
+        for name, (shape, dtype) in headers.items():
+            want = (n,) if name == "time" else (n, widths[name])
+            if shape != want:
+                raise _Malformed(f"array {name!r} has shape {shape}, not {want} ({n} samples of time)")
+            if dtype != np.float64:
+                raise _Malformed(f"array {name!r} has dtype {dtype}, not float64")
+            total += math.prod(shape) * 8
+        if total > MAX_LOAD_BYTES:
+            raise _Malformed(f"its arrays declare {total / 2**30:.2f} GiB, more than the {MAX_LOAD_BYTES / 2**30:g} GiB a flight may hold")
+    with np.load(path, allow_pickle=False) as z:
+        arrays = {k: z[k] for k in names}
+    return cls(**meta, **arrays)
 
 
 def _index(names: tuple[str, ...], name: str, kind: str) -> int:

@@ -14,6 +14,7 @@ import numpy as np
 
 import quadctl
 from quadctl.controllers import Controller, make_controller, make_gains
+from quadctl.bounds import MAX_FLIGHT_BYTES, check_control_dt, check_duration, check_physics_dt, check_seed
 from quadctl.errors import ConfigError, UnknownNameError, require
 from quadctl.flight.loop import run_pipeline
 from quadctl.flight.record import APPLIED_AT, COMMAND_AT, MEASURED_AT, STATE_AT
@@ -28,8 +29,28 @@ from quadctl.stages.sensors import SensorNoise
 from quadctl.state import Reference
 
 STARTS = ("origin", "reference")
-#: The largest flight record fly() starts (checked before any work): 2 GiB.
-MAX_FLIGHT_BYTES = 2 * 2**30
+#: Bytes a flight holds per control step beyond its signals (record columns, references, the result's
+#: copies of states, commands, applied, references, disturbances, time) and per physics step (time, the
+#: disturbance rows, 12 wide with a point force, and their sum), from what fly() allocates.
+_BYTES_PER_CONTROL_STEP = 8 * (MEASURED_AT + 12 + 12 + 1 + 12 + 4 + 4 + 12 + 6 + 1)
+_BYTES_PER_SIGNAL = 8 * 2  # the record's column and the result's copy
+_BYTES_PER_PHYSICS_STEP = 8 * (1 + 12 + 12)
+_SIGNALS_ASSUMED = 64  # the most any built-in controller declares is below this
+
+
+def flight_bytes(duration: float, control_dt: float, substeps: int, signals: int = _SIGNALS_ASSUMED) -> tuple[int, int]:
+    """(control steps, bytes of memory) of a flight: what :data:`MAX_FLIGHT_BYTES` bounds."""
+    steps = math.ceil(duration / control_dt - 1e-9)
+    return steps, steps * (_BYTES_PER_CONTROL_STEP + _BYTES_PER_SIGNAL * signals + _BYTES_PER_PHYSICS_STEP * substeps)
+
+
+def check_flight_size(duration: float, control_dt: float, substeps: int) -> None:
+    """Refuse, before any work, a flight whose memory would exceed :data:`MAX_FLIGHT_BYTES`."""
+    steps, need = flight_bytes(duration, control_dt, substeps)
+    per_step = need // max(steps, 1)
+    require(need <= MAX_FLIGHT_BYTES, "flight memory (duration / control_dt steps x signals, + physics steps x disturbances)",
+            f"<= {MAX_FLIGHT_BYTES / 2**30:g} GiB, i.e. at most about {MAX_FLIGHT_BYTES // per_step:,} control steps here",
+            f"{steps:,} steps of {per_step:,} B = {need / 2**30:.2f} GiB")  # fmt: skip
 
 
 @dataclasses.dataclass(frozen=True)
@@ -97,21 +118,19 @@ def fly(
     """
     if start not in STARTS:
         raise UnknownNameError("start", start, STARTS)
+    seed = check_seed(seed)
+    physics_dt = check_physics_dt(physics_dt)
+    control_dt = physics_dt if control_dt is None else control_dt
+    substeps = check_control_dt(control_dt, physics_dt)
+    control_dt = float(control_dt)
     scen = get_scenario(scenario)
     if duration is not None:
-        require(math.isfinite(duration) and duration > scen.transient, "duration", f"> the scenario's transient = {scen.transient:g} s and finite", duration)
-        scen = dataclasses.replace(scen, duration=float(duration))
-    require(math.isfinite(physics_dt) and physics_dt > 0.0, "physics_dt", "> 0 s", physics_dt)
-    control_dt = physics_dt if control_dt is None else float(control_dt)
-    ratio = control_dt / physics_dt
-    substeps = round(ratio)
-    require(substeps >= 1 and abs(ratio - substeps) < 1e-9, "control_dt", f"a whole multiple of physics_dt = {physics_dt:g} s", control_dt)
+        duration = check_duration(duration, above=scen.transient)
+        scen = dataclasses.replace(scen, duration=duration)
     require(math.isfinite(disturbance_scale) and disturbance_scale >= 0.0, "disturbance_scale", ">= 0 and finite", disturbance_scale)
     require(math.isfinite(disturbance_time_shift), "disturbance_time_shift", "finite", disturbance_time_shift)
     require(len(start_offset) == 6 and all(math.isfinite(v) for v in start_offset), "start_offset", "6 finite values", start_offset)
-    steps = math.ceil(scen.duration / control_dt - 1e-9)
-    need = steps * (8 * (MEASURED_AT + 12 + 64 + 12) + 8 * 6 * substeps)  # record (signals: up to 64), references, disturbances
-    require(need <= MAX_FLIGHT_BYTES, "flight size (duration / control_dt steps)", f"<= {MAX_FLIGHT_BYTES / 2**30:g} GiB of record, i.e. at most about {MAX_FLIGHT_BYTES // max(need // steps, 1):,} control steps", f"{steps:,} steps ({need / 2**30:.2f} GiB)")
+    check_flight_size(scen.duration, control_dt, substeps)
     pipeline = [*scen.world, *((sensor_noise,) if sensor_noise.any else ()), *faults, *stages]
     for stage in pipeline:
         if not isinstance(stage, Stage) or getattr(stage, "kind", None) not in KINDS:
@@ -222,4 +241,4 @@ def _plain(obj: Any) -> Any:
     return json.loads(json.dumps(obj))
 
 
-__all__ = ["fly", "DivergenceLimits", "SensorNoise", "nominal_params", "vehicle_for_flight", "ConfigError"]
+__all__ = ["MAX_FLIGHT_BYTES", "check_flight_size", "flight_bytes", "fly", "DivergenceLimits", "SensorNoise", "nominal_params", "vehicle_for_flight", "ConfigError"]

@@ -40,6 +40,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
+from quadctl.atomic import atomic_path
 from quadctl.errors import ConfigError, require
 from quadctl.frames import euler_to_quat
 from quadctl.params import VEHICLE_BODY
@@ -307,7 +308,7 @@ def render_video(
     renderer = _Offscreen(model, width, height, cam, max_extra=2 * (MAX_PATH_SEGMENTS + 2) + 4)
     renderer.reflections, renderer.shadows = bool(reflections), not draft
     try:
-        with mediapy.VideoWriter(path, shape=(height, width), fps=fps, crf=crf) as writer:
+        with atomic_path(path) as tmp, mediapy.VideoWriter(tmp, shape=(height, width), fps=fps, crf=crf) as writer:
             for t, j in zip(times, idx):
                 s = result.states[j]
                 data.qpos[qadr : qadr + 3] = s[0:3]

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from quadctl.atomic import atomic_path
 from quadctl.plots.entries import Results, to_entries
 from quadctl.plots.estimators import plot_adaptive, plot_disturbances, plot_saturation
 from quadctl.plots.inputs import plot_input_comparison, plot_inputs
@@ -56,9 +57,10 @@ def write_figures(results: Results, out_dir: str | Path, *, prefix: str = "", fo
     for name, fn in jobs:
         fig = fn(collection)
         path = out / f"{prefix}{name}.{format}"
-        tmp = path.with_name(f".{path.name}.tmp")
-        fig.savefig(tmp, dpi=dpi or DPI, format=format)
-        tmp.replace(path)
-        fig.clear()
+        try:
+            with atomic_path(path) as tmp:
+                fig.savefig(tmp, dpi=dpi or DPI, format=format)
+        finally:
+            fig.clear()
         paths.append(path)
     return paths

@@ -5,10 +5,12 @@ from __future__ import annotations
 import json
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import rerun as rr
 
+from quadctl.atomic import atomic_path
 from quadctl.errors import ConfigError
 from quadctl.recording.blueprint import default_blueprint
 from quadctl.recording.scene import MOVING, flown_path_rows, log_scene, model_variant, send_motion, vehicle_geoms
@@ -46,9 +48,15 @@ def record_rerun(
     plans = [FlightPlan(label, r, PALETTE[i % len(PALETTE)], len(flights) > 1) for i, (label, r) in enumerate(zip(names, flights))]
     layout = default_blueprint(plans)
     rec = rr.RecordingStream(application_id, send_properties=False)
-    rec.save(path, default_blueprint=layout)
+    with atomic_path(path) as tmp:  # the file appears whole when the stream is closed, or not at all
+        _write_recording(rec, tmp, layout, plans, recording_name or _default_name(flights))
+    return path
+
+
+def _write_recording(rec: rr.RecordingStream, tmp: Path, layout: Any, plans: list[FlightPlan], name: str) -> None:
+    rec.save(tmp, default_blueprint=layout)
     try:
-        rec.send_recording_name(recording_name or _default_name(flights))
+        rec.send_recording_name(name)
         rec.log("/", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
         geoms: dict[str, dict[str, rr.AsComponents]] = {}
         for plan in plans:
@@ -59,7 +67,6 @@ def record_rerun(
         rec.flush()
     finally:
         rec.disconnect()
-    return path
 
 
 def entity_paths(result: FlightResult, label: str | None = None) -> dict[str, int]:

@@ -18,6 +18,7 @@ import os
 import tomllib
 from pathlib import Path
 
+from quadctl.bounds import MAX_SCENARIO_FILE_BYTES
 from quadctl.errors import ConfigError
 from quadctl.scenarios.scenario import Scenario
 from quadctl.scenarios.toml_lines import KeyPath, syntax_error  # noqa: F401 - KeyPath importable from here as before
@@ -37,6 +38,8 @@ from quadctl.scenarios.toml_schema import (  # noqa: F401 - the keys, importable
 
 def loads_scenario(text: str, file: str = "<string>", *, default_name: str = "scenario") -> Scenario:
     """The :class:`Scenario` a TOML text describes (``file`` names it in error messages)."""
+    if len(text) > MAX_SCENARIO_FILE_BYTES:
+        raise ConfigError(f"{file}: a scenario must be at most {MAX_SCENARIO_FILE_BYTES // 2**10:,} kB of text, got {len(text) // 2**10:,} kB")
     if text.startswith("\ufeff"):
         text = text[1:]
     try:
@@ -51,11 +54,14 @@ def load_scenario_file(path: str | os.PathLike[str]) -> Scenario:
     path = Path(path)
     file = str(path)
     try:
-        raw = path.read_bytes()
+        with path.open("rb") as fh:  # read at most the bound: a link to an endless device (/dev/zero) ends here
+            raw = fh.read(MAX_SCENARIO_FILE_BYTES + 1)
     except FileNotFoundError:
         raise ConfigError(f"scenario file {file!r} not found") from None
     except OSError as exc:
         raise ConfigError(f"scenario file {file!r} cannot be read: {exc.strerror or exc}") from None
+    if len(raw) > MAX_SCENARIO_FILE_BYTES:
+        raise ConfigError(f"scenario file {file!r} must be at most {MAX_SCENARIO_FILE_BYTES // 2**10:,} kB, got more")
     try:
         text = raw.decode("utf-8")
     except UnicodeDecodeError as exc:

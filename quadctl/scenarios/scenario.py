@@ -7,9 +7,18 @@ from typing import Any
 
 import numpy as np
 
-from quadctl.errors import ConfigError, require, require_positive
+from quadctl.bounds import check_duration
+from quadctl.errors import ConfigError, require
 from quadctl.scenarios.signals import PiecewiseSignal
 from quadctl.state import Reference
+
+
+def signal_is_finite(signal: PiecewiseSignal, duration: float) -> bool:
+    """Whether ``signal`` and its first two derivatives are finite on a grid over [0, duration] (without
+    numpy's overflow warnings: the answer is the message)."""
+    probe = np.linspace(0.0, duration, 257)
+    with np.errstate(all="ignore"):
+        return all(bool(np.all(np.isfinite(signal.evaluate(probe, d)))) for d in (0, 1, 2))
 
 
 @dataclass(frozen=True)
@@ -32,15 +41,13 @@ class Scenario:
     world: tuple[Any, ...] = ()  # the world it flies in: wind, pushes, sensor and actuator stages (quadctl.stages)
 
     def __post_init__(self) -> None:
-        require_positive("duration", self.duration)
+        check_duration(self.duration)
         require(len(self.position) == 3, "position", "3 signals (x_d, y_d, z_d)", len(self.position))
         require(len(self.disturbance) == 6, "disturbance", "6 signals (d_x, d_y, d_z, d_phi, d_theta, d_psi)", len(self.disturbance))
         require(0.0 <= self.transient < self.duration, "transient", f"in [0, duration = {self.duration:g} s)", self.transient)
-        probe = np.linspace(0.0, self.duration, 257)
         for label, signal in self._signals():
-            for derivative in (0, 1, 2):
-                if not np.all(np.isfinite(signal.evaluate(probe, derivative))):
-                    raise ConfigError(f"scenario {self.name!r}: {label} is not finite on [0, {self.duration:g}] s")
+            if not signal_is_finite(signal, self.duration):
+                raise ConfigError(f"scenario {self.name!r}: {label} is not finite on [0, {self.duration:g}] s (with its first two derivatives)")
 
     def _signals(self) -> list[tuple[str, PiecewiseSignal]]:
         labels = ("x_d", "y_d", "z_d", "psi_d", "d_x", "d_y", "d_z", "d_phi", "d_theta", "d_psi")

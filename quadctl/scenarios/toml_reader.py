@@ -8,7 +8,8 @@ import math
 from typing import Any
 
 from quadctl.errors import ConfigError
-from quadctl.scenarios.scenario import Scenario
+from quadctl.bounds import MAX_DURATION, MAX_WAVE_FREQUENCY
+from quadctl.scenarios.scenario import Scenario, signal_is_finite
 from quadctl.scenarios.signals import Piece, PiecewiseSignal, Sinusoid, cosine
 from quadctl.scenarios.toml_lines import KeyPath
 from quadctl.scenarios.toml_schema import (
@@ -69,10 +70,16 @@ class ScenarioReader(Checker):
                         wave = self.table(w, wave, WAVE_KEYS, " {amplitude = ..., frequency = ..., phase = ...}")
                         amplitude = scale(self.number(w + ("amplitude",), self.required(w, wave, "amplitude", unit), unit))
                         frequency = self.number(w + ("frequency",), self.required(w, wave, "frequency", "rad/s"), "rad/s")
+                        if not abs(frequency) <= MAX_WAVE_FREQUENCY:
+                            raise self.bound(w + ("frequency",), f"in [-{MAX_WAVE_FREQUENCY:g}, {MAX_WAVE_FREQUENCY:g}] rad/s", frequency)
                         phase = self.number(w + ("phase",), wave.get("phase", 0.0), "rad")
                         waves.append(make(amplitude, frequency, phase))
             pieces.append(Piece(start, constant, tuple(waves)))
-        return PiecewiseSignal(tuple(pieces))
+        signal = PiecewiseSignal(tuple(pieces))
+        if not signal_is_finite(signal, duration):
+            raise self.error(path, f"{parameter_name(path)} must stay finite with its first two time derivatives on [0, {duration:g}] s "
+                             "(amplitude x frequency^2 overflows)")  # fmt: skip
+        return signal
 
     def waypoints(self, value: Any, duration: float) -> tuple[PiecewiseSignal, ...]:
         path: KeyPath = ("waypoint",)
@@ -166,8 +173,8 @@ class ScenarioReader(Checker):
     def scenario(self, data: dict, default_name: str) -> Scenario:
         self.table((), data, TOP_KEYS)
         duration = self.number(("duration",), self.required((), data, "duration", "s, > 0"), "s")
-        if not duration > 0.0:
-            raise self.bound(("duration",), "> 0 s", duration)
+        if not 0.0 < duration <= MAX_DURATION:
+            raise self.bound(("duration",), f"in (0, {MAX_DURATION:g}] s", duration)
         if "transient" in data:
             transient = self.number(("transient",), data["transient"], "s")
             if not 0.0 <= transient < duration:

@@ -76,6 +76,10 @@ def _evaluate(node: ast.AST) -> float:
     raise ValueError("not arithmetic on numbers and pi")
 
 
+class ExpressionError(ValueError):
+    """Arithmetic that is well formed but has no finite value (1/0, 2**10000): its message says why."""
+
+
 def parse_expression(text: str) -> float:
     """The value of ``text``: numbers, ``pi``, + - * / ** and parentheses; ValueError otherwise."""
     if len(text) > 200:
@@ -83,7 +87,11 @@ def parse_expression(text: str) -> float:
     try:
         tree = ast.parse(text.strip(), mode="eval")
         value = _evaluate(tree)
-    except (SyntaxError, ZeroDivisionError, OverflowError, TypeError, RecursionError) as exc:
+    except ZeroDivisionError:
+        raise ExpressionError("it divides by zero") from None
+    except OverflowError:
+        raise ExpressionError("it overflows (beyond 1.8e308)") from None
+    except (SyntaxError, TypeError, RecursionError, MemoryError) as exc:
         raise ValueError(str(exc)) from None
     if isinstance(value, complex):
         raise ValueError("complex")
@@ -207,6 +215,8 @@ class Checker:
         if isinstance(value, str):
             try:
                 number = parse_expression(value)
+            except ExpressionError as exc:
+                raise self.error(path, f"{parameter_name(path)} = {value!r} has no finite value: {exc}") from None
             except ValueError:
                 raise self.bound(path, f"a number ({unit}) or arithmetic on numbers and pi such as \"2*pi\"", value) from None
         elif isinstance(value, (int, float)) and not isinstance(value, bool):

@@ -1,0 +1,75 @@
+"""Every user-facing bound of quadctl in one place, each checked before the work it limits starts.
+
+The numbers are where a value stops meaning a flight (a physics step of a day), where a float stops
+being finite in the arithmetic that follows (a frequency whose square overflows), or where memory,
+processes or a file's size would outgrow a 2-core, 24 GiB machine. Each check raises
+:class:`~quadctl.errors.ConfigError` naming the parameter, the bound and the value
+(:func:`quadctl.errors.require`). The Monte Carlo sweep has its own bounds (quadctl.montecarlo).
+"""
+
+from __future__ import annotations
+
+import math
+import numbers
+
+from quadctl.errors import require
+
+#: Longest flight, s (a scenario's ``duration``, ``--duration``): one day.
+MAX_DURATION = 86_400.0
+#: Physics step range, s: below it a flight of a second is a million steps; above it no integrator of
+#: a quadrotor (time constants ~0.05 s) is meaningful.
+MIN_PHYSICS_DT, MAX_PHYSICS_DT = 1e-6, 0.1
+#: Longest controller period, s, and most physics steps per control step.
+MAX_CONTROL_DT = 1.0
+MAX_SUBSTEPS = 100_000
+#: Seeds: numpy's SeedSequence takes any non-negative integer; JSON and Parquet hold 63 bits.
+MAX_SEED = 2**63 - 1
+#: Parallel flights (compare, reproduce, the batch API): each worker holds ~165 MB.
+MAX_PROCESSES = 64
+#: A flight's memory (record, references, disturbances, the result's copies), checked before it starts.
+MAX_FLIGHT_BYTES = 2 * 2**30
+#: A scenario file's size (the paper's are ~3 kB); an endless device behind a link is refused at this.
+MAX_SCENARIO_FILE_BYTES = 1 * 2**20
+#: A disturbance or trajectory wave's frequency, rad/s (the second derivative carries frequency^2).
+MAX_WAVE_FREQUENCY = 1e6
+
+
+def check_seed(seed: object, parameter: str = "seed") -> int:
+    ok = isinstance(seed, numbers.Integral) and not isinstance(seed, bool) and 0 <= int(seed) <= MAX_SEED
+    require(ok, parameter, f"an integer in [0, 2**63 - 1]", seed)
+    return int(seed)  # type: ignore[arg-type]
+
+
+def check_duration(duration: float, parameter: str = "duration", *, above: float = 0.0) -> float:
+    ok = isinstance(duration, numbers.Real) and not isinstance(duration, bool) and math.isfinite(duration) and above < duration <= MAX_DURATION
+    require(ok, parameter, f"in ({above:g}, {MAX_DURATION:g}] s", duration)
+    return float(duration)
+
+
+def check_physics_dt(dt: float, parameter: str = "physics_dt") -> float:
+    ok = isinstance(dt, numbers.Real) and not isinstance(dt, bool) and MIN_PHYSICS_DT <= dt <= MAX_PHYSICS_DT
+    require(ok, parameter, f"in [{MIN_PHYSICS_DT:g}, {MAX_PHYSICS_DT:g}] s", dt)
+    return float(dt)
+
+
+def check_control_dt(control_dt: float, physics_dt: float, parameter: str = "control_dt") -> int:
+    """The number of physics steps per control step (``control_dt`` a whole multiple of ``physics_dt``)."""
+    ok = isinstance(control_dt, numbers.Real) and not isinstance(control_dt, bool) and math.isfinite(control_dt)
+    require(ok and physics_dt <= control_dt <= MAX_CONTROL_DT, parameter, f"in [physics_dt = {physics_dt:g} s, {MAX_CONTROL_DT:g} s]", control_dt)
+    ratio = control_dt / physics_dt
+    substeps = round(ratio)
+    require(abs(ratio - substeps) < 1e-9, parameter, f"a whole multiple of physics_dt = {physics_dt:g} s", control_dt)
+    require(substeps <= MAX_SUBSTEPS, f"{parameter} / physics_dt", f"<= {MAX_SUBSTEPS:,} physics steps per control step", substeps)
+    return substeps
+
+
+def check_processes(processes: object, parameter: str = "processes") -> int | None:
+    """None (every core) or an integer in [1, MAX_PROCESSES]."""
+    if processes is None:
+        return None
+    ok = isinstance(processes, numbers.Integral) and not isinstance(processes, bool) and 1 <= int(processes) <= MAX_PROCESSES
+    require(ok, parameter, f"an integer in [1, {MAX_PROCESSES}]", processes)
+    return int(processes)  # type: ignore[arg-type]
+
+
+__all__ = [name for name in dir() if name.isupper() or name.startswith("check_")]
