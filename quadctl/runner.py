@@ -224,6 +224,10 @@ def fly(
 def add_disturbance(dist: np.ndarray, more: np.ndarray, t: np.ndarray) -> np.ndarray:
     """``dist`` + ``more``: rows of 6 (accelerations) or 12 (and a world force at a body point, 6:12);
     two point forces at one time cannot be summed into one and are refused."""
+    more = np.asarray(more)
+    if more.ndim != 2 or more.shape[0] != dist.shape[0] or more.shape[1] not in (6, 12):
+        raise ConfigError(f"an environment stage's disturbance must be an array of shape ({dist.shape[0]}, 6) or ({dist.shape[0]}, 12) "
+                          f"(one row per physics step), got shape {more.shape}")  # fmt: skip
     if more.shape[1] > dist.shape[1]:
         dist = np.hstack([dist, np.zeros((dist.shape[0], more.shape[1] - dist.shape[1]))])
     if more.shape[1] > 6:

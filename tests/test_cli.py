@@ -25,7 +25,7 @@ def run(*args: str) -> subprocess.CompletedProcess:
         (["fly", "--plant", "gazebo"], "unknown plant 'gazebo'; valid: mujoco"),
         (["fly", "--start", "moon"], "unknown start 'moon'; valid: origin, reference"),
         (["fly", "--inertia-variation", "1.5"], "inertia_variation must be in [0, 1), got 1.5"),
-        (["fly", "--physics-dt", "-1"], "physics_dt must be > 0 s, got -1.0"),
+        (["fly", "--physics-dt", "-1"], "physics_dt must be in [1e-06, 0.1] s, got -1.0"),
         (["fly", "--control-dt", "0.01"], "control_dt must be a whole multiple of physics_dt = 0.009 s, got 0.01"),
         (["fly", "--fault", "meteor"], "unknown fault case 'meteor'; valid:"),
         (["fly", "--size", "big"], "--size must be WIDTHxHEIGHT, got 'big'"),

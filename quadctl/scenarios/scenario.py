@@ -42,8 +42,11 @@ class Scenario:
 
     def __post_init__(self) -> None:
         check_duration(self.duration)
-        require(len(self.position) == 3, "position", "3 signals (x_d, y_d, z_d)", len(self.position))
-        require(len(self.disturbance) == 6, "disturbance", "6 signals (d_x, d_y, d_z, d_phi, d_theta, d_psi)", len(self.disturbance))
+        for label, group, size, names in (("position", self.position, 3, "x_d, y_d, z_d"), ("disturbance", self.disturbance, 6, "d_x, d_y, d_z, d_phi, d_theta, d_psi")):
+            require(isinstance(group, (tuple, list)), label, f"a tuple of {size} PiecewiseSignal ({names})", group)
+            require(len(group) == size, label, f"{size} signals ({names})", len(group))
+        for label, signal in self._signals():
+            require(isinstance(signal, PiecewiseSignal), label, "a PiecewiseSignal (quadctl.scenarios; PiecewiseSignal.constant(v) for a constant)", signal)
         require(0.0 <= self.transient < self.duration, "transient", f"in [0, duration = {self.duration:g} s)", self.transient)
         for label, signal in self._signals():
             if not signal_is_finite(signal, self.duration):
