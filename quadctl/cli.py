@@ -106,17 +106,29 @@ def main(argv: Sequence[str] | None = None) -> int:
     except QuadctlError as exc:
         if args.debug:
             raise
+        if interrupts.received():  # an error the interrupt caused is the interrupt
+            return _interrupted(KeyboardInterrupt())
         print(f"quadctl: error: {_one_line(exc)}", file=sys.stderr)
         return 2
     except BrokenPipeError:  # output piped into head & co.
         sys.stderr.close()
         return 0
     except KeyboardInterrupt as exc:
-        if "quadctl.batch" in sys.modules:  # no flight left running in a worker
-            sys.modules["quadctl.batch"].stop_all_pools()
-        detail = f" ({_one_line(exc)})" if str(exc) and str(exc) not in ("SIGINT", "SIGTERM") else ""
-        print(f"quadctl: interrupted; results written so far are kept{detail}", file=sys.stderr)
-        return interrupts.exit_code()
+        return _interrupted(exc)
+    except Exception:
+        if not interrupts.received() or args.debug:
+            raise
+        return _interrupted(KeyboardInterrupt())  # e.g. an extension module's import cut short by the signal
+
+
+def _interrupted(exc: KeyboardInterrupt) -> int:
+    from quadctl import interrupts
+
+    if "quadctl.batch" in sys.modules:  # no flight left running in a worker
+        sys.modules["quadctl.batch"].stop_all_pools()
+    detail = f" ({_one_line(exc)})" if str(exc) and str(exc) not in ("SIGINT", "SIGTERM") else ""
+    print(f"quadctl: interrupted; results written so far are kept{detail}", file=sys.stderr)
+    return interrupts.exit_code()
 
 
 def _one_line(exc: BaseException) -> str:
@@ -346,14 +358,12 @@ def cmd_fly(args: argparse.Namespace) -> int:
 def _check_fly_outputs(args: argparse.Namespace, kwargs: dict) -> None:
     """Every output path of ``fly`` writable, with room for about what it will hold, before the flight."""
     from quadctl.atomic import check_output
-    from quadctl.runner import flight_bytes
-    from quadctl.scenarios import get_scenario
+    from quadctl.runner import flight_timing
 
     if not (args.save or args.plot or args.rerun or args.video):
         return
-    duration = kwargs.get("duration") or get_scenario(args.scenario).duration
-    control_dt = kwargs.get("control_dt") or kwargs.get("physics_dt", 0.009)
-    steps, _ = flight_bytes(duration, control_dt, 1)
+    timing = flight_timing(args.scenario, **{k: kwargs[k] for k in ("physics_dt", "control_dt", "duration") if k in kwargs})
+    steps, duration = timing.steps, timing.scenario.duration
     if args.save:
         check_output(args.save, "--save", need_bytes=steps * 8 * (12 + 12 + 4 + 4 + 6 + 1 + 64))  # uncompressed arrays: an upper bound
     if args.plot:
@@ -497,7 +507,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
     from quadctl.bench import bench_main
     from quadctl.errors import require
 
-    require(args.repeats >= 1, "--repeats", ">= 1", args.repeats)
+    require(1 <= args.repeats <= 100, "--repeats", "in [1, 100]", args.repeats)
     print(bench_main(as_json=args.json, repeats=args.repeats, parallel=not args.no_parallel, cold=not args.no_cold_start))
     return 0
 

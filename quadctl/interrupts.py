@@ -10,6 +10,7 @@ written — :func:`dying` puts the default actions back: the signal ends the pro
 from __future__ import annotations
 
 import contextlib
+import os
 import signal
 import threading
 from collections.abc import Iterator
@@ -25,8 +26,24 @@ _received: list[int] = []  # the signals received since handle() began (the last
 
 
 def _raise(signum: int, frame: object) -> None:
+    if _received:  # a second signal: the first one's exception was swallowed somewhere, or the user insists
+        signal.signal(signum, signal.SIG_DFL)
+        os.kill(os.getpid(), signum)
     _received.append(signum)
     raise (Terminated if signum == signal.SIGTERM else KeyboardInterrupt)(f"{signal.Signals(signum).name}")
+
+
+def received() -> bool:
+    """Whether a signal arrived since :func:`handle` began (its exception may have been swallowed by code
+    that catches everything, e.g. a garbage-collection callback, or turned into another, e.g. an
+    ImportError of an extension module interrupted while loading)."""
+    return bool(_received)
+
+
+def check() -> None:
+    """Raise the interrupt now if one arrived and was swallowed."""
+    if _received:
+        raise (Terminated if _received[-1] == signal.SIGTERM else KeyboardInterrupt)(f"{signal.Signals(_received[-1]).name}")
 
 
 def exit_code() -> int:
@@ -58,6 +75,7 @@ def dying() -> Iterator[None]:
     if threading.current_thread() is not threading.main_thread():
         yield
         return
+    check()
     previous = {s: signal.signal(s, signal.SIG_DFL) for s in SIGNALS if signal.getsignal(s) is not signal.SIG_IGN}
     try:
         yield
@@ -66,4 +84,4 @@ def dying() -> Iterator[None]:
             signal.signal(s, handler)
 
 
-__all__ = ["Terminated", "handle", "dying", "exit_code", "SIGNALS"]
+__all__ = ["Terminated", "handle", "dying", "check", "received", "exit_code", "SIGNALS"]

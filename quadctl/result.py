@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import json
 import math
+import tokenize
 import zipfile
 import zlib
 from dataclasses import dataclass, field
@@ -242,7 +243,10 @@ def _header(zf: zipfile.ZipFile, name: str) -> tuple[tuple[int, ...], np.dtype]:
         read = {(1, 0): np.lib.format.read_array_header_1_0, (2, 0): np.lib.format.read_array_header_2_0}.get(version)
         if read is None:
             raise _Malformed(f"array {name!r} has .npy format version {version}")
-        shape, _, dtype = read(fh, max_header_size=10_000)
+        try:  # the header is a Python literal, parsed by numpy: a damaged one fails in many ways
+            shape, _, dtype = read(fh, max_header_size=10_000)
+        except (ValueError, SyntaxError, tokenize.TokenError, RecursionError, TypeError, KeyError) as exc:
+            raise _Malformed(f"array {name!r} has a damaged header ({type(exc).__name__})") from None
     return tuple(shape), dtype
 
 

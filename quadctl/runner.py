@@ -44,13 +44,35 @@ def flight_bytes(duration: float, control_dt: float, substeps: int, signals: int
     return steps, steps * (_BYTES_PER_CONTROL_STEP + _BYTES_PER_SIGNAL * signals + _BYTES_PER_PHYSICS_STEP * substeps)
 
 
-def check_flight_size(duration: float, control_dt: float, substeps: int) -> None:
-    """Refuse, before any work, a flight whose memory would exceed :data:`MAX_FLIGHT_BYTES`."""
-    steps, need = flight_bytes(duration, control_dt, substeps)
+@dataclasses.dataclass(frozen=True)
+class FlightTiming:
+    """A flight's scenario (at the flown duration) and steps, every bound checked (:func:`flight_timing`)."""
+
+    scenario: Scenario
+    physics_dt: float
+    control_dt: float
+    substeps: int  # physics steps per control step
+    steps: int  # control steps
+    bytes: int  # the memory the flight will hold (estimate, an upper bound)
+
+
+def flight_timing(scenario: str | Scenario, *, physics_dt: float = PAPER_TIMESTEP, control_dt: float | None = None,
+                  duration: float | None = None) -> FlightTiming:  # fmt: skip
+    """The checks of a flight's timing, in the one order fly() and the CLI's output checks share: the
+    physics step, the control step (a whole multiple), the scenario and ``duration``, and the memory
+    bound :data:`MAX_FLIGHT_BYTES` (steps x signals + physics steps x disturbances)."""
+    physics_dt = check_physics_dt(physics_dt)
+    control_dt = physics_dt if control_dt is None else control_dt
+    substeps = check_control_dt(control_dt, physics_dt)
+    scen = get_scenario(scenario)
+    if duration is not None:
+        scen = dataclasses.replace(scen, duration=check_duration(duration, above=scen.transient))
+    steps, need = flight_bytes(scen.duration, float(control_dt), substeps)
     per_step = need // max(steps, 1)
     require(need <= MAX_FLIGHT_BYTES, "flight memory (duration / control_dt steps x signals, + physics steps x disturbances)",
             f"<= {MAX_FLIGHT_BYTES / 2**30:g} GiB, i.e. at most about {MAX_FLIGHT_BYTES // per_step:,} control steps here",
             f"{steps:,} steps of {per_step:,} B = {need / 2**30:.2f} GiB")  # fmt: skip
+    return FlightTiming(scen, physics_dt, float(control_dt), substeps, steps, need)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -119,18 +141,11 @@ def fly(
     if start not in STARTS:
         raise UnknownNameError("start", start, STARTS)
     seed = check_seed(seed)
-    physics_dt = check_physics_dt(physics_dt)
-    control_dt = physics_dt if control_dt is None else control_dt
-    substeps = check_control_dt(control_dt, physics_dt)
-    control_dt = float(control_dt)
-    scen = get_scenario(scenario)
-    if duration is not None:
-        duration = check_duration(duration, above=scen.transient)
-        scen = dataclasses.replace(scen, duration=duration)
+    timing = flight_timing(scenario, physics_dt=physics_dt, control_dt=control_dt, duration=duration)
+    scen, physics_dt, control_dt, substeps = timing.scenario, timing.physics_dt, timing.control_dt, timing.substeps
     require(math.isfinite(disturbance_scale) and disturbance_scale >= 0.0, "disturbance_scale", ">= 0 and finite", disturbance_scale)
     require(math.isfinite(disturbance_time_shift), "disturbance_time_shift", "finite", disturbance_time_shift)
     require(len(start_offset) == 6 and all(math.isfinite(v) for v in start_offset), "start_offset", "6 finite values", start_offset)
-    check_flight_size(scen.duration, control_dt, substeps)
     pipeline = [*scen.world, *((sensor_noise,) if sensor_noise.any else ()), *faults, *stages]
     for stage in pipeline:
         if not isinstance(stage, Stage) or getattr(stage, "kind", None) not in KINDS:
@@ -245,4 +260,4 @@ def _plain(obj: Any) -> Any:
     return json.loads(json.dumps(obj))
 
 
-__all__ = ["MAX_FLIGHT_BYTES", "check_flight_size", "flight_bytes", "fly", "DivergenceLimits", "SensorNoise", "nominal_params", "vehicle_for_flight", "ConfigError"]
+__all__ = ["MAX_FLIGHT_BYTES", "FlightTiming", "flight_timing", "flight_bytes", "fly", "DivergenceLimits", "SensorNoise", "nominal_params", "vehicle_for_flight", "ConfigError"]

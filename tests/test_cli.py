@@ -31,7 +31,7 @@ def run(*args: str) -> subprocess.CompletedProcess:
         (["fly", "--size", "big"], "--size must be WIDTHxHEIGHT, got 'big'"),
         (["fly", "--seed", "x"], "invalid int value: 'x'"),
         (["fly", "--bogus"], "unrecognized arguments: --bogus"),
-        (["bench", "--repeats", "0"], "--repeats must be >= 1, got 0"),
+        (["bench", "--repeats", "0"], "--repeats must be in [1, 100], got 0"),
     ],
 )
 def test_user_errors_print_one_line_and_exit_2(args, fragment, capsys):

@@ -308,6 +308,30 @@ def test_signals_end_compare_keeping_the_finished_flights(sig):
     assert not _alive(seen) and took < 10.0
 
 
+def _rss(pid: int) -> int:
+    try:
+        line = next(ln for ln in Path(f"/proc/{pid}/status").read_text().splitlines() if ln.startswith("VmRSS:"))
+    except (OSError, StopIteration):
+        return 0
+    return int(line.split()[1]) * 1024
+
+
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
+def test_signals_early_in_a_command_are_one_line_not_a_traceback(sig):
+    """A signal during the imports (an extension module's init cut short raises ImportError) or the
+    checks: exit 128 + signal, one line."""
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    for delay in (1.5, 2.5, 3.5, 4.5):  # after Python's own start-up (a signal there is the interpreter's, not ours)
+        proc = subprocess.Popen([sys.executable, "-m", "quadctl", "fly", "--duration", "3"], env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        time.sleep(delay)
+        proc.send_signal(sig)
+        out, err = proc.communicate(timeout=60)
+        if proc.returncode == 0:  # it finished first
+            continue
+        assert proc.returncode in (128 + sig, -sig), err  # -sig: it was in the flight, where the default action ends it
+        assert "Traceback" not in err and len(err.strip().splitlines()) <= 1, err
+
+
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
 def test_signals_end_a_long_compiled_fly_at_once(tmp_path, sig):
     """One flight in compiled code: the signal's default action ends it (nothing finished to keep), and
@@ -316,8 +340,11 @@ def test_signals_end_a_long_compiled_fly_at_once(tmp_path, sig):
     out = tmp_path / "flight.npz"
     proc = subprocess.Popen([sys.executable, "-m", "quadctl", "fly", "--duration", "5000", "--save", str(out)], env=env,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)  # fmt: skip
-    time.sleep(4.0)  # imports, then the flight (~555k steps, several seconds)
-    assert proc.poll() is None
+    began = time.monotonic()
+    while _rss(proc.pid) < 600 * 2**20 and time.monotonic() - began < 60:  # the flight's arrays: it is flying
+        assert proc.poll() is None, proc.communicate()
+        time.sleep(0.05)
+    time.sleep(0.3)
     sent = time.monotonic()
     proc.send_signal(sig)
     proc.wait(timeout=30)

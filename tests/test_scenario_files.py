@@ -126,7 +126,7 @@ BAD = [
     ("duration-wrong-type", GOOD.replace("duration = 20", "duration = true"), 2, "duration", "must be a number (s), got boolean"),
     ("duration-bad-expression", GOOD.replace("duration = 20", 'duration = "twenty"'), 2, "duration", "'twenty'"),
     ("duration-inf", GOOD.replace("duration = 20", "duration = inf"), 2, "duration", "must be finite"),
-    ("duration-negative", GOOD.replace("duration = 20", "duration = -4"), 2, "duration", "must be > 0 s, got -4.0"),
+    ("duration-negative", GOOD.replace("duration = 20", "duration = -4"), 2, "duration", "must be in (0, 86400] s, got -4.0"),
     ("transient-too-long", GOOD.replace("psi_d = 10", "psi_d = 10\ntransient = 20"), 4, "transient", "in [0, duration = 20 s)"),
     ("short-flight-default-transient", GOOD.replace("duration = 20", "duration = 1.5").replace("t = 5", "t = 1"), 2, "duration", "transient"),
     ("waypoint-x-nan", GOOD.replace("x = 1", "x = nan"), 11, "waypoint[2].x", "must be finite (m), got nan"),
