@@ -46,7 +46,8 @@ class Scenario:
             require(isinstance(group, (tuple, list)), label, f"a tuple of {size} PiecewiseSignal ({names})", group)
             require(len(group) == size, label, f"{size} signals ({names})", len(group))
         for label, signal in self._signals():
-            require(isinstance(signal, PiecewiseSignal), label, "a PiecewiseSignal (quadctl.scenarios; PiecewiseSignal.constant(v) for a constant)", signal)
+            ok = callable(getattr(signal, "evaluate", None)) and hasattr(signal, "starts")
+            require(ok, label, "a signal with evaluate(t, derivative) and starts (a PiecewiseSignal, PiecewiseSignal.constant(v), a trajectory's axis)", signal)
         require(0.0 <= self.transient < self.duration, "transient", f"in [0, duration = {self.duration:g} s)", self.transient)
         for label, signal in self._signals():
             if not signal_is_finite(signal, self.duration):
