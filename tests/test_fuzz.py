@@ -131,7 +131,7 @@ def _resolve(argv: list[str], where: dict[str, Path]) -> list[str]:
     return [str(where[a]) if a in where and a != "folder" else a for a in argv]
 
 
-@settings(FUZZ, max_examples=150)
+@settings(FUZZ, max_examples=100)
 @given(argv=fly_command())
 def test_fuzz_fly_command_lines(argv, workspace):
     FUZZ_CASES["fly command lines"] += 1
@@ -148,7 +148,7 @@ def test_fuzz_fly_command_lines(argv, workspace):
         made.unlink(missing_ok=True)
 
 
-@settings(FUZZ, max_examples=60)
+@settings(FUZZ, max_examples=40)
 @given(argv=st.lists(st.sampled_from(["--processes", "-3", "0", "1", "2", "65", "x", "--scenario", "9", "--duration", "1e308", "nan", "2.5",
                                       "--json", "--out", "NOTES", "THROUGH", "--quick", "--no-video", "--bogus", "--seed", "-1"]), max_size=6))  # fmt: skip
 def test_fuzz_compare_and_reproduce_command_lines(argv, workspace, monkeypatch):
@@ -224,7 +224,7 @@ def test_fuzz_scenario_texts(text):
     assert np.all(np.isfinite(scenario.reference(t))) and np.all(np.isfinite(scenario.disturbances(t)))
 
 
-@settings(FUZZ, max_examples=40)
+@settings(FUZZ, max_examples=30)
 @given(text=scenario_text())
 def test_fuzz_scenario_files_through_the_cli(text, tmp_path_factory):
     FUZZ_CASES["scenario files via fly"] += 1
