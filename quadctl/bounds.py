@@ -40,9 +40,11 @@ def check_seed(seed: object, parameter: str = "seed") -> int:
     return int(seed)  # type: ignore[arg-type]
 
 
-def check_duration(duration: float, parameter: str = "duration", *, above: float = 0.0) -> float:
+def check_duration(duration: float, parameter: str = "duration", *, above: float = 0.0, above_name: str = "") -> float:
+    """A flight length in (``above``, MAX_DURATION] s; ``above_name`` says what the lower bound is."""
     ok = isinstance(duration, numbers.Real) and not isinstance(duration, bool) and math.isfinite(duration) and above < duration <= MAX_DURATION
-    require(ok, parameter, f"in ({above:g}, {MAX_DURATION:g}] s", duration)
+    low = f"{above_name} = {above:g}" if above_name else f"{above:g}"
+    require(ok, parameter, f"in ({low}, {MAX_DURATION:g}] s", duration)
     return float(duration)
 
 

@@ -66,7 +66,7 @@ def flight_timing(scenario: str | Scenario, *, physics_dt: float = PAPER_TIMESTE
     substeps = check_control_dt(control_dt, physics_dt)
     scen = get_scenario(scenario)
     if duration is not None:
-        scen = dataclasses.replace(scen, duration=check_duration(duration, above=scen.transient))
+        scen = dataclasses.replace(scen, duration=check_duration(duration, above=scen.transient, above_name="the scenario's transient"))
     steps, need = flight_bytes(scen.duration, float(control_dt), substeps)
     per_step = need // max(steps, 1)
     require(need <= MAX_FLIGHT_BYTES, "flight memory (duration / control_dt steps x signals, + physics steps x disturbances)",

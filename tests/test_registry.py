@@ -255,8 +255,8 @@ def test_registry_driven_tests_pass_with_one_more_controller_registered():
 def test_duration_flies_shorter_and_huge_flights_are_refused_before_they_start(capsys):
     r = fly("pid", "1", plant="analytic", duration=5.0)
     assert len(r) == math.ceil(5.0 / 0.009 - 1e-9) and r.info["duration"] == 5.0
-    with pytest.raises(ConfigError, match=r"duration must be > the scenario's transient = 2 s and finite, got 1.0"):
+    with pytest.raises(ConfigError, match=r"duration must be in \(the scenario's transient = 2, 86400\] s, got 1.0"):
         fly("pid", "1", duration=1.0)
     assert main(["fly", "--scenario", "1", "--physics-dt", "1e-5"]) == 2
     err = capsys.readouterr().err
-    assert err.count("\n") == 1 and "flight size (duration / control_dt steps) must be <= 2 GiB of record" in err and "4,000,000 steps" in err
+    assert err.count("\n") == 1 and "flight memory (duration / control_dt steps x signals, + physics steps x disturbances) must be <= 2 GiB" in err and "4,000,000 steps" in err

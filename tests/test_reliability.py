@@ -112,7 +112,6 @@ def test_defect_04_save_is_atomic(result, tmp_path, monkeypatch):
 
 
 def test_defect_04_save_on_a_really_full_device_keeps_the_earlier_file(result, tmp_path):
-    size = len(np.zeros(1).tobytes())  # noqa: F841 - the mount's size is what matters
     with tmpfs(tmp_path / "small", "size=200k") as disk:
         path = disk / "flight.npz"
         result.save(path)  # ~140 kB: fits once
@@ -141,7 +140,7 @@ def test_defect_07_fly_physics_dt_1e5_is_refused_before_the_flight(no_flight, ca
 
 
 def test_defect_07_flight_memory_estimate_covers_what_a_flight_allocates():
-    """The bound's estimate per step is at least what was measured (docs in the report: 1,452 B per
+    """The bound's estimate per step is at least what was measured (ru_maxrss of fly() here: 1,452 B per
     control step with 51 signals at substeps 1, 102,205 B at substeps 900), i.e. it never lets
     through a flight bigger than it says."""
     from quadctl.runner import flight_bytes
@@ -437,8 +436,8 @@ def test_check_output_names_a_device_or_special_file():
         (["fly", "--physics-dt", "1e-300"], "physics_dt must be in [1e-06, 0.1] s, got 1e-300"),
         (["fly", "--control-dt", "1e308"], "control_dt must be in [physics_dt = 0.009 s, 1 s], got 1e+308"),
         (["fly", "--control-dt", "nan"], "control_dt must be in [physics_dt = 0.009 s, 1 s], got nan"),
-        (["fly", "--duration", "1e308"], "duration must be in (2, 86400] s, got 1e+308"),
-        (["fly", "--duration", "inf"], "duration must be in (2, 86400] s, got inf"),
+        (["fly", "--duration", "1e308"], "duration must be in (the scenario's transient = 2, 86400] s, got 1e+308"),
+        (["fly", "--duration", "inf"], "duration must be in (the scenario's transient = 2, 86400] s, got inf"),
         (["compare", "--processes", "-3"], "--processes must be an integer in [1, 64], got -3"),
         (["compare", "--processes", "100000"], "--processes must be an integer in [1, 64], got 100000"),
         (["reproduce", "--processes", "0"], "--processes must be an integer in [1, 64], got 0"),
