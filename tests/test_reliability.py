@@ -516,7 +516,7 @@ def _npy(value) -> bytes:
         ("truncated", lambda good, p: (p.write_bytes(good.read_bytes()[:5000]), p)[1], "not a quadctl result"),
         ("member missing (KeyError)", lambda good, p: _rewrite(good, p, drop="states.npy"), "no array 'states'"),
         ("meta not JSON (JSONDecodeError)", lambda good, p: _rewrite(good, p, replace={"meta.npy": _npy("{not json")}), "meta is not JSON"),
-        ("meta nested (RecursionError)", lambda good, p: _rewrite(good, p, replace={"meta.npy": _npy("[" * 100_000 + "]" * 100_000)}), "nested too deeply"),
+        ("meta nested (RecursionError)", lambda good, p: _rewrite(good, p, replace={"meta.npy": _npy("[" * 5_000 + "]" * 5_000)}), "nested too deeply"),
         ("meta a list (TypeError)", lambda good, p: _rewrite(good, p, replace={"meta.npy": _npy("[1, 2]")}), "meta must be a JSON object"),
         ("meta dt a string", lambda good, p: _rewrite(good, p, replace={"meta.npy": _npy(json.dumps({**_good_meta(good), "dt": "x"}))}), "meta 'dt' must be a number > 0"),
         ("states too short", lambda good, p: _rewrite(good, p, replace={"states.npy": _npy(np.zeros((3, 12)))}), "array 'states' has shape (3, 12), not"),
