@@ -14,6 +14,7 @@ import numpy as np
 
 import quadctl
 from quadctl.controllers import Controller, make_controller, make_gains
+from quadctl.bounds import MAX_FLIGHT_BYTES, check_control_dt, check_duration, check_physics_dt, check_seed
 from quadctl.errors import ConfigError, UnknownNameError, require
 from quadctl.flight.jit import start_numba
 from quadctl.flight.loop import run_pipeline
@@ -29,8 +30,47 @@ from quadctl.stages.sensors import SensorNoise
 from quadctl.state import Reference
 
 STARTS = ("origin", "reference")
-#: The largest flight record fly() starts (checked before any work): 2 GiB.
-MAX_FLIGHT_BYTES = 2 * 2**30
+#: Bytes a flight holds per control step beyond its signals (record columns, references, the result's
+#: copies of states, commands, applied, references, disturbances, time) and per physics step (time, the
+#: disturbance rows, 12 wide with a point force, and their sum), from what fly() allocates.
+def least_flight_bytes(duration: float, control_dt: float, substeps: int, record_every: int = 1) -> tuple[int, int]:
+    """(control steps, the fewest bytes the flight can hold): :func:`quadctl.flight.record.flight_bytes`
+    with no signal and no sensor, so a bound checked on it before the controller exists never refuses a
+    flight that fits; :func:`fly` checks the exact figure once it knows the controller's signals."""
+    steps = math.ceil(duration / control_dt - 1e-9)
+    return steps, flight_bytes(steps, substeps, every=record_every, signals=0)
+
+
+@dataclasses.dataclass(frozen=True)
+class FlightTiming:
+    """A flight's scenario (at the flown duration) and steps, every bound checked (:func:`flight_timing`)."""
+
+    scenario: Scenario
+    physics_dt: float
+    control_dt: float
+    substeps: int  # physics steps per control step
+    steps: int  # control steps
+    bytes: int  # the least memory the flight will hold (fly() checks the exact figure, flight_bytes)
+
+
+def flight_timing(scenario: str | Scenario, *, physics_dt: float = PAPER_TIMESTEP, control_dt: float | None = None,
+                  duration: float | None = None, record_every: int = 1) -> FlightTiming:  # fmt: skip
+    """The checks of a flight's timing, in the one order fly() and the CLI's output checks share: the
+    physics step, the control step (a whole multiple), the scenario and ``duration``, and the memory
+    bound :data:`MAX_FLIGHT_BYTES` (steps x signals + physics steps x disturbances)."""
+    physics_dt = check_physics_dt(physics_dt)
+    control_dt = physics_dt if control_dt is None else control_dt
+    substeps = check_control_dt(control_dt, physics_dt)
+    scen = get_scenario(scenario)
+    if duration is not None:
+        scen = dataclasses.replace(scen, duration=check_duration(duration, above=scen.transient, above_name="the scenario's transient"))
+    require(isinstance(record_every, (int, np.integer)) and not isinstance(record_every, bool) and record_every >= 1, "record_every", "a whole number >= 1", record_every)
+    steps, need = least_flight_bytes(scen.duration, float(control_dt), substeps, int(record_every))
+    per_step = need // max(steps, 1)
+    require(need <= MAX_FLIGHT_BYTES, "flight memory (duration / control_dt steps x signals, + physics steps x disturbances)",
+            f"<= {MAX_FLIGHT_BYTES / 2**30:g} GiB, i.e. at most about {MAX_FLIGHT_BYTES // per_step:,} control steps here",
+            f"{steps:,} steps of {per_step:,} B = {need / 2**30:.2f} GiB")  # fmt: skip
+    return FlightTiming(scen, physics_dt, float(control_dt), substeps, steps, need)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -126,19 +166,12 @@ def fly(
     """
     if start not in STARTS:
         raise UnknownNameError("start", start, STARTS)
-    scen = get_scenario(scenario)
-    if duration is not None:
-        require(math.isfinite(duration) and duration > scen.transient, "duration", f"> the scenario's transient = {scen.transient:g} s and finite", duration)
-        scen = dataclasses.replace(scen, duration=float(duration))
-    require(math.isfinite(physics_dt) and physics_dt > 0.0, "physics_dt", "> 0 s", physics_dt)
-    control_dt = physics_dt if control_dt is None else float(control_dt)
-    ratio = control_dt / physics_dt
-    substeps = round(ratio)
-    require(substeps >= 1 and abs(ratio - substeps) < 1e-9, "control_dt", f"a whole multiple of physics_dt = {physics_dt:g} s", control_dt)
+    seed = check_seed(seed)
+    timing = flight_timing(scenario, physics_dt=physics_dt, control_dt=control_dt, duration=duration, record_every=record_every)
+    scen, physics_dt, control_dt, substeps = timing.scenario, timing.physics_dt, timing.control_dt, timing.substeps
     require(math.isfinite(disturbance_scale) and disturbance_scale >= 0.0, "disturbance_scale", ">= 0 and finite", disturbance_scale)
     require(math.isfinite(disturbance_time_shift), "disturbance_time_shift", "finite", disturbance_time_shift)
     require(len(start_offset) == 6 and all(math.isfinite(v) for v in start_offset), "start_offset", "6 finite values", start_offset)
-    require(isinstance(record_every, (int, np.integer)) and not isinstance(record_every, bool) and record_every >= 1, "record_every", "a whole number >= 1", record_every)
     pipeline = [*scen.world, *((sensor_noise,) if sensor_noise.any else ()), *faults, *stages]
     for stage in pipeline:
         if not isinstance(stage, Stage) or getattr(stage, "kind", None) not in KINDS:
@@ -162,9 +195,10 @@ def fly(
     sensed = any(stage.kind == "sensor" for stage in pipeline)
     need = flight_bytes(n, substeps, every=record_every, sensors=sensed, signals=len(kept),
                         disturbance_columns=12 if any(stage.kind == "environment" for stage in pipeline) else 6)  # fmt: skip
-    require(need <= MAX_FLIGHT_BYTES, "flight size (duration / control_dt steps)",
-            f"<= {MAX_FLIGHT_BYTES / 2**30:g} GiB of record, i.e. at most about {MAX_FLIGHT_BYTES // max(need // max(n, 1), 1):,} control steps as recorded (record_every and record_signals keep fewer)",
-            f"{n:,} steps ({need / 2**30:.2f} GiB)")  # fmt: skip
+    per_step = need // max(n, 1)
+    require(need <= MAX_FLIGHT_BYTES, "flight memory (duration / control_dt steps x signals, + physics steps x disturbances)",
+            f"<= {MAX_FLIGHT_BYTES / 2**30:g} GiB, i.e. at most about {MAX_FLIGHT_BYTES // max(per_step, 1):,} control steps here (record_every and record_signals keep fewer)",
+            f"{n:,} steps of {per_step:,} B = {need / 2**30:.2f} GiB")  # fmt: skip
     vehicle = vehicle_for_flight(nominal, inertia_variation=inertia_variation, mass_variation=mass_variation, seed=seed)
     sim = make_plant(plant, params=vehicle, timestep=physics_dt)
     ctrl.reset()
@@ -251,6 +285,10 @@ def fly(
 def add_disturbance(dist: np.ndarray, more: np.ndarray, t: np.ndarray) -> np.ndarray:
     """``dist`` + ``more``: rows of 6 (accelerations) or 12 (and a world force at a body point, 6:12);
     two point forces at one time cannot be summed into one and are refused."""
+    more = np.asarray(more)
+    if more.ndim != 2 or more.shape[0] != dist.shape[0] or more.shape[1] not in (6, 12):
+        raise ConfigError(f"an environment stage's disturbance must be an array of shape ({dist.shape[0]}, 6) or ({dist.shape[0]}, 12) "
+                          f"(one row per physics step), got shape {more.shape}")  # fmt: skip
     if more.shape[1] > dist.shape[1]:
         dist = np.hstack([dist, np.zeros((dist.shape[0], more.shape[1] - dist.shape[1]))])
     if more.shape[1] > 6:
@@ -268,4 +306,4 @@ def _plain(obj: Any) -> Any:
     return json.loads(json.dumps(obj))
 
 
-__all__ = ["fly", "DivergenceLimits", "SensorNoise", "nominal_params", "vehicle_for_flight", "ConfigError"]
+__all__ = ["MAX_FLIGHT_BYTES", "FlightTiming", "flight_timing", "least_flight_bytes", "fly", "DivergenceLimits", "SensorNoise", "nominal_params", "vehicle_for_flight", "ConfigError"]

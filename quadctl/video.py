@@ -48,6 +48,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
+from quadctl.atomic import atomic_path
 from quadctl.errors import ConfigError, require
 from quadctl.frames import euler_to_quat
 from quadctl.params import VEHICLE_BODY
@@ -431,7 +432,11 @@ def render_video(
     n = len(frame_times(result, fps=fps, start=start, duration=duration))
     path.parent.mkdir(parents=True, exist_ok=True)
     mediapy.set_ffmpeg(imageio_ffmpeg.get_ffmpeg_exe())
-    with progress_bar(n, f"video {path.name}", unit="frame", show=progress) as bar, mediapy.VideoWriter(path, shape=(height, width), fps=fps, crf=crf) as writer:
+    with (
+        progress_bar(n, f"video {path.name}", unit="frame", show=progress) as bar,
+        atomic_path(path) as tmp,
+        mediapy.VideoWriter(tmp, shape=(height, width), fps=fps, crf=crf) as writer,
+    ):
         for image in frames:
             writer.add_image(image)
             bar.update(1)
