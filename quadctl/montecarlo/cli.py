@@ -184,10 +184,9 @@ def montecarlo_main(args: argparse.Namespace) -> int:
     """``quadctl montecarlo``: run the sweep, write results.{parquet,csv}, summary.{md,csv} and the
     plots into --out, print the summary. Missing attributes take the defaults of :func:`add_arguments`.
 
-    Ctrl-C: the flights finished so far stay in --out (the same command resumes); one line on
-    stderr and exit code 130."""
-    from quadctl.montecarlo.store import PartStore
-    from quadctl.montecarlo.sweep import run_montecarlo
+    Ctrl-C / SIGTERM: the flights finished so far stay in --out (the same command resumes); one line
+    on stderr and exit code 130 / 143."""
+    from quadctl.montecarlo.sweep import SweepInterrupted, run_montecarlo
 
     defaults = vars(add_arguments(argparse.ArgumentParser(add_help=False)).parse_args([]))
     opts = argparse.Namespace(**{**defaults, **vars(args)})
@@ -208,25 +207,26 @@ def montecarlo_main(args: argparse.Namespace) -> int:
             n_workers=opts.workers,
             **_flight_options(opts),
         )
-    except KeyboardInterrupt:
-        kept = PartStore(out).count()
-        print(f"quadctl: interrupted; {kept} finished flight(s) kept in {out}, run the same command again to resume", file=sys.stderr)
-        return 130
+    except SweepInterrupted as stop:
+        print(f"quadctl: interrupted; {stop.kept} finished flight(s) kept in {out}, run the same command again to resume", file=sys.stderr)
+        return 128 + int(stop.signum)
     wall = wallclock.perf_counter() - began
     return _report(df, out, wall, ci=opts.ci, plots=not opts.no_plots)
 
 
 def _report(df, out: Path, wall: float, *, ci: str, plots: bool) -> int:
+    """The summary files and the printed summary first; the figures (optional, the slow part) after."""
     from quadctl.montecarlo.stats import plot_montecarlo, summarize, summary_markdown
+    from quadctl.montecarlo.store import atomic_write
 
     summary = summarize(df, ci=ci)
-    summary.to_csv(out / "summary.csv", index=False)
-    (out / "summary.md").write_text(summary_markdown(summary))
-    if plots:
-        plot_montecarlo(df, out / "plots")
+    atomic_write(out / "summary.csv", lambda tmp: summary.to_csv(tmp, index=False))
+    text = summary_markdown(summary)
+    atomic_write(out / "summary.md", lambda tmp: tmp.write_text(text))
     print(summary_markdown(summary, metrics=PRINTED_METRICS, layout="wide"))
     counts = ", ".join(f"{k} {v}" for k, v in sorted(df["status"].value_counts().items()))
     print(f"{len(df)} flights in {wall:.1f} s ({counts}); mean ± 95 % CI half-width over the ok flights; "
-          f"every metric with medians and std in {out / 'summary.md'}, one row per flight in {out / 'results.parquet'}")  # fmt: skip
+          f"every metric with medians and std in {out / 'summary.md'}, one row per flight in {out / 'results.parquet'}", flush=True)  # fmt: skip
+    if plots:
+        plot_montecarlo(df, out / "plots")
     return 0
-

@@ -141,6 +141,8 @@ def plot_montecarlo(df, out_dir: str | Path, *, metrics: Sequence[str] = METRIC_
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    from quadctl.montecarlo.store import atomic_write
+
     require(kind in ("box", "violin"), "kind", '"box" or "violin"', kind)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -175,7 +177,7 @@ def plot_montecarlo(df, out_dir: str | Path, *, metrics: Sequence[str] = METRIC_
         draw(ax, metric, labels)
         fig.tight_layout()
         path = out / f"{prefix}_{metric}.png"
-        fig.savefig(path, dpi=120)
+        atomic_write(path, lambda tmp: fig.savefig(tmp, dpi=120, format="png"))
         plt.close(fig)
         paths.append(path)
     ncol = 4
@@ -192,7 +194,7 @@ def plot_montecarlo(df, out_dir: str | Path, *, metrics: Sequence[str] = METRIC_
     fig.suptitle(f"Monte Carlo, scenario {scenarios}: {n} samples per controller, ok flights shown (failed: {failed})\n{marks}")
     fig.tight_layout()
     path = out / f"{prefix}_overview.png"
-    fig.savefig(path, dpi=110)
+    atomic_write(path, lambda tmp: fig.savefig(tmp, dpi=110, format="png"))
     plt.close(fig)
     paths.append(path)
     return paths

@@ -1,134 +1,262 @@
-"""Results on disk as they arrive: one parquet part per finished flight, so an interrupted sweep
-keeps what finished and a rerun resumes, skipping the done (controller, sample id) pairs."""
+"""A sweep directory on disk: ``sweep.json`` (what defines its flights, quadctl.montecarlo.fingerprint),
+``sweep.lock`` (held while a sweep runs), ``parts/`` (one parquet file per finished batch of flights,
+written as it arrives) and the final tables.
+
+The rules: a directory is only written into when it is new, empty, or a sweep of exactly the same
+definition (any other is refused with the paths that differ); one sweep at a time (the lock); every
+file goes to a temporary name in its directory and is renamed into place; only files of the names the
+sweep writes are ever deleted, and only in a directory that holds a sweep.json of quadctl's.
+"""
 
 from __future__ import annotations
 
-import inspect
+import contextlib
+import errno
 import json
 import os
 import re
-from collections.abc import Mapping
+import secrets
+from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any
 
 from quadctl.errors import ConfigError
-from quadctl.montecarlo.sampling import Perturbations
-from quadctl.montecarlo.table import results_frame
-from quadctl.runner import fly
+from quadctl.montecarlo.fingerprint import differences, digest
+from quadctl.montecarlo.table import COLUMNS, arrow_schema
 
 Key = tuple[str, int]  # (controller, sample id)
+FORMAT = "quadctl-montecarlo-sweep/2"  # sweep.json's "format"
+SWEEP_FILE, LOCK_FILE, PARTS_DIR = "sweep.json", "sweep.lock", "parts"
+PART_NAME = re.compile(r"^[0-9a-f]{12}-[0-9]{6}\.parquet$")  # <writer token>-<batch number>
+TMP_NAME = re.compile(r"^\.[^/]+\.[0-9a-f]{8}\.tmp$")  # atomic_write's temporary names
+OUTPUTS = ("results.parquet", "results.csv", "summary.md", "summary.csv")
+PLOTS_DIR, PLOT_NAME = "plots", re.compile(r"^montecarlo_[A-Za-z0-9_]+\.(png|pdf|svg)$")
+_META = b"quadctl.sweep"  # parquet key-value metadata of a part: the definition's hash and the controllers'
 
 
-def manifest(scenario: str, seed: int, perturbations: Perturbations, fly_options: Mapping[str, Any]) -> dict[str, Any]:
-    """What a resumed sweep must share with the flights already on disk (not controllers or runs).
-
-    Fly options equal to fly()'s defaults are left out: ``plant="mujoco"`` given or not is the same sweep.
-    """
-    defaults = {k: v.default for k, v in inspect.signature(fly).parameters.items()}
-    options = {k: repr(v) for k, v in sorted(fly_options.items()) if not _same(v, defaults.get(k, inspect.Parameter.empty))}
-    return {"scenario": scenario, "seed": seed, "perturbations": perturbations.to_dict(), "fly_options": options}
-
-
-def gains_fingerprint(controller: str) -> str:
-    """A short hash of the controller's default gains (every field, nested ones too): retuning a
-    controller changes it, so a resumed sweep cannot mix flights of old and new gains."""
-    import hashlib
-
-    from quadctl.controllers import make_gains
-
-    return hashlib.sha256(repr(make_gains(controller)).encode()).hexdigest()[:16]
-
-
-def _same(a: Any, b: Any) -> bool:
+def atomic_write(path: Path, write) -> None:
+    """``write(tmp_path)`` into a temporary file beside ``path``, then rename it into place: a reader
+    (or a killed writer) never sees half a file, and a failed write leaves the old file as it was."""
+    tmp = path.with_name(f".{path.name}.{secrets.token_hex(4)}.tmp")
     try:
-        return type(a) is type(b) and bool(a == b)
-    except Exception:  # noqa: BLE001  e.g. arrays
-        return False
+        write(tmp)
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            tmp.unlink()
+        raise
 
 
-class PartStore:
-    """``root/sweep.json`` (the settings) and ``root/parts/<controller>-<sample id>.parquet`` (one
-    per flight, written to a temporary name and renamed, so a killed sweep leaves no half file)."""
+class SweepDirectory:
+    """One sweep's directory, locked from :meth:`open` until :meth:`close`.
 
-    def __init__(self, root: str | Path) -> None:
+    ``definition``: :func:`quadctl.montecarlo.fingerprint.sweep_definition`; ``controllers``: name ->
+    :func:`~quadctl.montecarlo.fingerprint.controller_record` of the controllers this call flies.
+    """
+
+    def __init__(self, root: str | Path, definition: Mapping[str, Any], controllers: Mapping[str, str]) -> None:
         self.root = Path(root)
-        self.parts = self.root / "parts"
+        self.parts = self.root / PARTS_DIR
+        self.definition = dict(definition)
+        self.definition_hash = digest(self.definition)
+        self.controllers = dict(controllers)
+        self.token = secrets.token_hex(6)  # this writer's part names: never those of an earlier run
+        self.batches = 0
+        self._lock_fd: int | None = None
 
-    def open(self, settings: dict[str, Any], *, resume: bool, gains: Mapping[str, str] | None = None) -> dict[Key, dict[str, Any]]:
-        """Prepare the directory and return the rows already there (none unless ``resume``).
-
-        Resuming a directory written with other ``settings``, or whose flights of a controller were
-        flown with other gains (``gains``: controller -> :func:`gains_fingerprint`), raises a
-        ConfigError naming what differs; ``resume=False`` deletes the old parts.
-        """
-        path = self.root / "sweep.json"
-        gains = dict(gains or {})
-        known: dict[str, str] = {}
-        if resume and path.is_file():
-            old = json.loads(path.read_text())
-            old.pop("quadctl", None)
-            known = old.pop("gains", {})
-            changed = sorted(c for c in gains if c in known and known[c] != gains[c])
-            if changed:
-                raise ConfigError(
-                    f"out_dir {str(self.root)!r} holds flights of {', '.join(changed)} flown with other gains; "
-                    "use another out_dir or resume=False (--no-resume) to start over"
-                )
-            if old != settings:
-                diff = sorted(k for k in set(old) | set(settings) if old.get(k) != settings.get(k))
-                raise ConfigError(
-                    f"out_dir {str(self.root)!r} holds a sweep with other settings ({', '.join(diff)}); "
-                    "use another out_dir or resume=False (--no-resume) to start over"
-                )
+    # --- opening --------------------------------------------------------------------------------------
+    def open(self, *, resume: bool) -> dict[Key, dict[str, Any]]:
+        """Lock the directory, check it, and return the finished flights already there (none unless
+        ``resume``). ``resume=False`` deletes the sweep's own files of an earlier sweep (never others)."""
+        self._check_place()
         self.parts.mkdir(parents=True, exist_ok=True)
-        if not resume:
-            for f in self.parts.glob("*.parquet"):
+        self._lock()
+        try:
+            old = self._read_record()
+            known: dict[str, str] = {}
+            if old is not None and resume:
+                self._check_same(old)
+                known = dict(old.get("controllers", {}))
+            elif old is not None:
+                self._remove_own_files()
+            for f in self.parts.iterdir():
+                if TMP_NAME.match(f.name):  # a write cut short by a kill
+                    f.unlink()
+            self.controllers = {**known, **self.controllers}
+            self._write_record()
+            return self._read_parts() if resume else {}
+        except BaseException:
+            self.close()
+            raise
+
+    def _check_place(self) -> None:
+        root = self.root
+        if root.exists() and not root.is_dir():
+            raise ConfigError(f"out_dir {str(root)!r} is a file, not a directory")
+        if not root.exists():
+            parent = root.parent if str(root.parent) else Path(".")
+            if not parent.is_dir():
+                raise ConfigError(f"out_dir {str(root)!r}: its parent directory {str(parent)!r} does not exist")
+            try:
+                root.mkdir()
+            except FileExistsError:
+                pass
+            except OSError as exc:
+                raise ConfigError(f"out_dir {str(root)!r} cannot be created: {exc.strerror or exc}") from None
+        if not os.access(root, os.W_OK | os.X_OK):
+            raise ConfigError(f"out_dir {str(root)!r} is not writable")
+        if (root / SWEEP_FILE).exists():
+            return
+        others = sorted(p.name for p in root.iterdir() if p.name not in (LOCK_FILE, PARTS_DIR) or (p.name == PARTS_DIR and any(p.iterdir())))
+        if others:
+            shown = ", ".join(others[:3]) + (", ..." if len(others) > 3 else "")
+            raise ConfigError(
+                f"out_dir {str(root)!r} is not a sweep directory (no {SWEEP_FILE}) and is not empty ({shown}); "
+                "choose a new or empty directory (nothing in it was changed)"
+            )
+
+    def _lock(self) -> None:
+        import fcntl
+
+        fd = os.open(self.root / LOCK_FILE, os.O_RDWR | os.O_CREAT, 0o644)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError as exc:
+            os.close(fd)
+            if exc.errno not in (errno.EAGAIN, errno.EACCES, errno.EWOULDBLOCK):
+                raise
+            holder = (self.root / LOCK_FILE).read_text().strip() or "another process"
+            raise ConfigError(f"out_dir {str(self.root)!r} is in use by another sweep ({holder}); wait for it or use another out_dir") from None
+        os.ftruncate(fd, 0)
+        os.write(fd, f"pid {os.getpid()}\n".encode())
+        self._lock_fd = fd
+
+    def close(self) -> None:
+        """Release the lock (the lock file stays: removing it would race with a waiting sweep)."""
+        if self._lock_fd is not None:
+            os.close(self._lock_fd)  # closing the descriptor releases the flock
+            self._lock_fd = None
+
+    def __enter__(self) -> SweepDirectory:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    # --- the record -----------------------------------------------------------------------------------
+    def _read_record(self) -> dict[str, Any] | None:
+        path = self.root / SWEEP_FILE
+        if not path.exists():
+            return None
+        try:
+            record = json.loads(path.read_text(encoding="utf-8"))
+        except (OSError, UnicodeDecodeError, ValueError) as exc:
+            raise ConfigError(
+                f"{str(path)!r} cannot be read as a sweep record ({type(exc).__name__}: {exc}); "
+                "it was not written by this version of quadctl montecarlo: move it away or use another out_dir"
+            ) from None
+        if not isinstance(record, dict) or record.get("format") != FORMAT:
+            found = record.get("format") if isinstance(record, dict) else type(record).__name__
+            raise ConfigError(
+                f"{str(path)!r} is not a sweep record of this quadctl (format {found!r}, expected {FORMAT!r}); "
+                "use another out_dir, or move the old sweep away"
+            )
+        return record
+
+    def _check_same(self, old: Mapping[str, Any]) -> None:
+        changed = differences(old.get("definition"), self.definition)
+        if changed:
+            shown = ", ".join(changed[:4]) + (f" and {len(changed) - 4} more" if len(changed) > 4 else "")
+            raise ConfigError(
+                f"out_dir {str(self.root)!r} holds a sweep defined otherwise ({shown} differ); "
+                "use another out_dir, or resume=False (--no-resume) to start over"
+            )
+        known = old.get("controllers", {})
+        retuned = sorted(c for c in self.controllers if c in known and known[c] != self.controllers[c])
+        if retuned:
+            raise ConfigError(
+                f"out_dir {str(self.root)!r} holds flights of {', '.join(retuned)} flown with other gains or controller code; "
+                "use another out_dir, or resume=False (--no-resume) to start over"
+            )
+
+    def _write_record(self) -> None:
+        record = {"format": FORMAT, "definition_sha256": self.definition_hash, "definition": self.definition, "controllers": self.controllers}
+        text = json.dumps(record, indent=1, sort_keys=True) + "\n"
+        atomic_write(self.root / SWEEP_FILE, lambda tmp: tmp.write_text(text, encoding="utf-8"))
+
+    def _remove_own_files(self) -> None:
+        for f in self.parts.iterdir():
+            if PART_NAME.match(f.name) or TMP_NAME.match(f.name):
                 f.unlink()
-        for f in self.parts.glob("*.tmp"):  # writes cut short
-            f.unlink()
-        import quadctl
+        for name in OUTPUTS:
+            with contextlib.suppress(FileNotFoundError):
+                (self.root / name).unlink()
+        plots = self.root / PLOTS_DIR
+        if plots.is_dir():
+            for f in plots.iterdir():
+                if PLOT_NAME.match(f.name):
+                    f.unlink()
 
-        path.write_text(json.dumps({**settings, "gains": {**known, **gains}, "quadctl": quadctl.__version__}, indent=2) + "\n")
-        return self.read() if resume else {}
+    # --- parts ----------------------------------------------------------------------------------------
+    def _part_files(self) -> list[Path]:
+        return sorted(f for f in self.parts.iterdir() if PART_NAME.match(f.name))
 
-    def read(self) -> dict[Key, dict[str, Any]]:
-        """Every readable part's row; an unreadable part is deleted (its flight is flown again)."""
-        import pandas as pd
+    def _read_parts(self) -> dict[Key, dict[str, Any]]:
+        """Every finished flight in the parts (a flight in several parts: the last non-error row).
+
+        A part of another definition, or of a controller whose record differs, is refused (it could
+        only come from outside); an unreadable part (a damaged disk) is deleted and its flights flown again."""
         import pyarrow.parquet as pq
 
-        files = sorted(self.parts.glob("*.parquet"))
-        if not files:
-            return {}
-        try:  # one read of every part: fast
-            return _by_key(pq.ParquetDataset([str(f) for f in files]).read().to_pandas().to_dict("records"))
-        except Exception:  # noqa: BLE001  some part is unreadable (or of another schema): file by file
-            pass
         done: dict[Key, dict[str, Any]] = {}
-        for f in files:
+        for f in self._part_files():
             try:
-                done.update(_by_key(pd.read_parquet(f).to_dict("records")))
-            except Exception:  # noqa: BLE001
+                table = pq.read_table(f)
+            except Exception:  # noqa: BLE001  damaged: its flights are flown again
                 f.unlink()
+                continue
+            meta = json.loads((table.schema.metadata or {}).get(_META, b"{}"))
+            if meta.get("definition") != self.definition_hash:
+                raise ConfigError(f"{str(f)!r} holds flights of another sweep definition than {SWEEP_FILE}; use another out_dir, or --no-resume to start over")
+            if list(table.column_names) != list(COLUMNS):
+                raise ConfigError(f"{str(f)!r} has other columns than this quadctl writes; use another out_dir, or --no-resume to start over")
+            part_controllers = meta.get("controllers", {})
+            for row in table.to_pylist():
+                controller = str(row["controller"])
+                if part_controllers.get(controller) != self.controllers.get(controller):
+                    raise ConfigError(f"{str(f)!r} holds flights of {controller} flown with other gains or code; use --no-resume to start over")
+                key = (controller, int(row["sample_id"]))
+                if key not in done or row["status"] != "error":
+                    done[key] = row
         return done
 
-    def write(self, row: Mapping[str, Any]) -> None:
-        name = f"{_safe(row['controller'])}-{int(row['sample_id']):06d}.parquet"
-        tmp = self.parts / (name + ".tmp")
-        results_frame([row]).to_parquet(tmp, index=False)
-        os.replace(tmp, self.parts / name)
+    def write_batch(self, table) -> None:
+        """One finished batch (a pyarrow Table of :data:`COLUMNS`) as a new part file."""
+        import pyarrow.parquet as pq
+
+        controllers = sorted(set(table.column("controller").to_pylist()))
+        meta = {"definition": self.definition_hash, "controllers": {c: self.controllers[c] for c in controllers}}
+        table = table.replace_schema_metadata({_META: json.dumps(meta).encode()})
+        self.batches += 1
+        path = self.parts / f"{self.token}-{self.batches:06d}.parquet"
+        atomic_write(path, lambda tmp: pq.write_table(table, tmp, compression="none"))
+
+    def compact(self, tables: Iterable[Any]) -> None:
+        """Replace every part by one holding ``tables`` (all the flights worth keeping): a directory
+        resumed many times stays a handful of files. Written before the old parts go, so a kill in
+        between leaves duplicates (harmless), never a loss."""
+        import pyarrow as pa
+
+        old = self._part_files()
+        tables = [t for t in tables if t.num_rows]
+        if len(old) <= 1 or not tables:
+            return
+        self.write_batch(pa.concat_tables(tables).cast(arrow_schema()))
+        for f in old:
+            f.unlink()
 
     def write_results(self, df) -> None:
-        df.to_parquet(self.root / "results.parquet", index=False)
-        df.to_csv(self.root / "results.csv", index=False)
-
-    def count(self) -> int:
-        """Finished flights on disk."""
-        return len(list(self.parts.glob("*.parquet"))) if self.parts.is_dir() else 0
+        atomic_write(self.root / "results.parquet", lambda tmp: df.to_parquet(tmp, index=False))
+        atomic_write(self.root / "results.csv", lambda tmp: df.to_csv(tmp, index=False))
 
 
-def _by_key(records: list[dict[str, Any]]) -> dict[Key, dict[str, Any]]:
-    return {(str(r["controller"]), int(r["sample_id"])): r for r in records}
-
-
-def _safe(name: str) -> str:
-    return re.sub(r"[^A-Za-z0-9_.+-]", "_", str(name))

@@ -1,29 +1,49 @@
 """Fly (controller, sample id) pairs on dask.distributed (a LocalCluster, or a cluster at tcp://...)
-or in-process, record each finished flight at once, resume an interrupted sweep."""
+or in-process, many flights per task; record each finished batch at once; resume an interrupted sweep.
+
+Signals: SIGINT and SIGTERM set a flag and interrupt the main thread; the sweep stops submitting,
+keeps every batch that arrived (each is on disk already), stops the workers it started (killed: their
+flights in progress are not waited for) and raises :class:`SweepInterrupted` within about a second.
+"""
 
 from __future__ import annotations
 
 import contextlib
 import logging
+import math
 import os
 import signal
 import sys
 import threading
+from collections import deque
 from collections.abc import Callable, Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
-from quadctl.errors import require
+from quadctl.errors import ConfigError, require
 from quadctl.montecarlo.sampling import Perturbations, check_fly_options, index
-from quadctl.montecarlo.store import Key, PartStore, gains_fingerprint, manifest
-from quadctl.montecarlo.table import error_row, flight_row, results_frame
+from quadctl.montecarlo.store import Key, SweepDirectory
+from quadctl.montecarlo.table import SweepJob, error_row, fly_batch, rows_table
 
 SCHEDULERS = ("local", "serial")  # or an address "tcp://host:port"
+MAX_FLIGHTS = 2_000_000  # the table of a sweep is held in memory: ~1 kB a flight
+WORKERS_PER_CORE = 4  # LocalCluster workers beyond the cores only add memory (~150 MB each) and wait
+CONNECT_TIMEOUT_S = 5.0  # a tcp:// scheduler that does not answer by then is refused
+BATCH_SECONDS = 0.5  # the work of one task once flight times are known: amortises the per-task cost
+POLL_S = 0.2  # how often the client looks at the signal flag while it waits for results
+
+
+class SweepInterrupted(KeyboardInterrupt):
+    """A sweep stopped by SIGINT or SIGTERM: ``kept`` finished flights are in ``out_dir``."""
+
+    def __init__(self, signum: int, kept: int, out_dir: Path | None) -> None:
+        self.signum, self.kept, self.out_dir = signum, kept, out_dir
+        super().__init__(f"{signal.Signals(signum).name}: {kept} finished flight(s) kept" + (f" in {out_dir}" if out_dir else ""))
 
 
 def run_montecarlo(
     controllers: str | Sequence[str],
-    scenario: str = "1",
+    scenario: Any = "1",
     runs: int = 100,
     seed: int = 0,
     perturbations: Perturbations | None = None,
@@ -40,18 +60,24 @@ def run_montecarlo(
 
     ``controllers``: registered names (a list, or one comma-separated string). ``scheduler``: None
     or "local" starts a dask LocalCluster of ``n_workers`` processes (default: every usable core),
-    one thread each, and closes it at the end; "tcp://host:8786" connects to a running scheduler
-    (the workers must have quadctl installed); "serial" flies in this process, no dask.
-    ``out_dir``: each finished flight is written there at once (parts/<controller>-<id>.parquet);
-    ``resume`` (default: True when ``out_dir`` exists) keeps the flights already there with status
-    ok or diverged (errors are flown again) and refuses a directory written with other settings;
-    ``resume=False`` deletes the old parts first. The final table (sorted by controller, sample_id)
-    is written as results.parquet and results.csv. ``fly_options`` (plant, start, physics_dt,
-    control_dt, gains, limits, faults) go to every :func:`quadctl.runner.fly`.
+    one thread each, and stops it at the end; "tcp://host:8786" connects to a running scheduler
+    (the workers must have quadctl installed; the cluster is left running for the next sweep);
+    "serial" flies in this process, no dask.
+    ``out_dir``: each finished batch of flights is written there at once (parts/*.parquet);
+    ``resume`` (default: True when ``out_dir`` holds a sweep) keeps the flights already there with
+    status ok or diverged (errors are flown again). The directory records everything that defines
+    its flights (quadctl.montecarlo.fingerprint) and is locked while the sweep runs: a sweep defined
+    otherwise, a directory in use, or a non-empty directory that is not a sweep is refused;
+    ``resume=False`` deletes the sweep's own files of the earlier sweep first. The final table
+    (sorted by controller, sample_id) is written as results.parquet and results.csv. ``fly_options``
+    (plant, start, physics_dt, control_dt, gains, limits, faults, ...) go to every
+    :func:`quadctl.runner.fly`.
 
-    A KeyboardInterrupt propagates; the flights finished before it stay in ``out_dir``.
+    SIGINT / SIGTERM (in the main thread) raise :class:`SweepInterrupted` once the workers are
+    stopped; the flights finished before it stay in ``out_dir``.
     """
     from quadctl.controllers.base import controller_entry
+    from quadctl.montecarlo.fingerprint import controller_record, sweep_definition
     from quadctl.scenarios import get_scenario
 
     p = Perturbations() if perturbations is None else perturbations
@@ -59,55 +85,81 @@ def run_montecarlo(
     names = _controller_list(controllers)
     for name in names:
         controller_entry(name)  # an unknown name fails now, not 500 times
-    scenario_name = get_scenario(scenario).name
+    loaded = get_scenario(scenario)  # a file is read once, here
     seed = index("seed", seed)
     if sample_ids is None:
         runs = index("runs", runs)
         require(runs >= 1, "runs", ">= 1", runs)
-        ids = list(range(runs))
+        ids: Sequence[int] = range(runs)
     else:
         ids = sorted({index("sample_id", i) for i in sample_ids})
         require(len(ids) >= 1, "sample_ids", "at least one sample id", ids)
+    flights = len(ids) * len(names)
+    require(flights <= MAX_FLIGHTS, "flights (runs x controllers)", f"<= {MAX_FLIGHTS:,} in one sweep (its table is held in memory)", flights)
     check_fly_options(fly_options)
-    remote = _scheduler_mode(scheduler)
+    mode = _scheduler_mode(scheduler)
     if n_workers is not None:
-        require(isinstance(n_workers, int) and n_workers >= 1, "n_workers", "an integer >= 1", n_workers)
+        limit = WORKERS_PER_CORE * usable_cores()
+        require(isinstance(n_workers, int) and not isinstance(n_workers, bool) and n_workers >= 1, "n_workers", "an integer >= 1", n_workers)
+        require(n_workers <= limit, "n_workers", f"<= {limit} ({WORKERS_PER_CORE} x the {usable_cores()} usable cores; flights are CPU-bound)", n_workers)
 
     store = None
     done: dict[Key, dict[str, Any]] = {}
     if out_dir is not None:
-        store = PartStore(out_dir)
-        settings = manifest(scenario_name, seed, p, fly_options)
-        gains = {c: gains_fingerprint(c) for c in names}
-        done = store.open(settings, resume=store.root.exists() if resume is None else bool(resume), gains=gains)
-    wanted = [(c, i) for i in ids for c in names]  # by sample id first: a partial sweep stays paired
-    kept = {k: done[k] for k in wanted if k in done and done[k]["status"] in ("ok", "diverged")}
-    todo = [k for k in wanted if k not in kept]
-
-    rows: dict[Key, dict[str, Any]] = dict(kept)
-    bar = _Progress(len(wanted), initial=len(kept), failures=sum(r["status"] != "ok" for r in kept.values()), enabled=progress)
-
-    def record(row: dict[str, Any]) -> None:
-        rows[(row["controller"], int(row["sample_id"]))] = row
-        if store is not None:
-            store.write(row)
-        bar.update(failed=row["status"] != "ok")
-
+        definition = sweep_definition(scenario, loaded, seed, p, fly_options)
+        store = SweepDirectory(out_dir, definition, {c: controller_record(c, fly_options) for c in names})
+        has_sweep = (Path(out_dir) / "sweep.json").exists()
+        done = store.open(resume=has_sweep if resume is None else bool(resume))
     try:
-        if not todo:
-            pass
-        elif remote == "serial":
-            for c, i in todo:
-                record(flight_row(c, scenario, p, seed, i, fly_options))
-        else:
-            _run_dask(todo, scenario, p, seed, fly_options, scheduler=scheduler, n_workers=n_workers, record=record)
-    finally:
-        bar.close()
+        wanted = [(c, i) for i in ids for c in names]  # by sample id first: a partial sweep stays paired
+        kept = {k: done[k] for k in wanted if k in done and done[k]["status"] in ("ok", "diverged")}
+        todo = [k for k in wanted if k not in kept]
+        job = SweepJob(loaded, p, seed, dict(fly_options))
+        batches: list[Any] = [rows_table(kept.values())] if kept else []
+        bar = _Progress(len(wanted), initial=len(kept), failures=sum(r["status"] != "ok" for r in kept.values()), enabled=progress)
 
-    df = results_frame(rows[k] for k in wanted)
-    if store is not None:
-        store.write_results(df)
-    return df
+        def record(table) -> None:
+            if store is not None:
+                store.write_batch(table)
+            batches.append(table)
+            statuses = table.column("status").to_pylist()
+            bar.update(len(statuses), failed=sum(s != "ok" for s in statuses))
+
+        with _signals_interrupt() as stop:
+            try:
+                if todo and mode == "serial":
+                    _run_serial(todo, job, record, stop)
+                elif todo:
+                    _run_dask(todo, job, scheduler=scheduler, n_workers=n_workers, record=record, stop=stop)
+            except KeyboardInterrupt:
+                bar.close()
+                raise SweepInterrupted(stop.signum or signal.SIGINT, bar.n, store.root if store else None) from None
+            finally:
+                bar.close()
+        df = _final_table(batches, wanted)
+        if store is not None:
+            store.write_results(df)
+            store.compact(batches)
+        return df
+    finally:
+        if store is not None:
+            store.close()
+
+
+def _final_table(batches: list[Any], wanted: list[Key]):
+    """One row per wanted pair: of several rows of a pair (a resumed error flown again), the last."""
+    import pandas as pd
+    import pyarrow as pa
+
+    from quadctl.montecarlo.table import arrow_schema, typed_frame
+
+    table = pa.concat_tables(batches) if batches else arrow_schema().empty_table()
+    df = table.to_pandas()
+    df = df.drop_duplicates(["controller", "sample_id"], keep="last")
+    want = pd.DataFrame(wanted, columns=["controller", "sample_id"]).astype({"controller": df["controller"].dtype, "sample_id": "int64"})
+    df = want.merge(df, on=["controller", "sample_id"], how="left", validate="one_to_one")
+    require(len(df) == len(wanted) and not df["status"].isna().any(), "sweep table", "one row per flight", f"{len(df)} rows for {len(wanted)} flights")
+    return typed_frame(df)
 
 
 def _controller_list(controllers: str | Sequence[str]) -> list[str]:
@@ -119,68 +171,183 @@ def _controller_list(controllers: str | Sequence[str]) -> list[str]:
 
 
 def _scheduler_mode(scheduler: str | None) -> str:
+    """"local", "serial" or "remote"; an address must name a protocol dask knows and a host:port."""
     if scheduler is None or scheduler == "local":
         return "local"
     if scheduler == "serial":
         return "serial"
-    ok = isinstance(scheduler, str) and "://" in scheduler
-    require(ok, "scheduler", '"local", "serial" or an address such as "tcp://host:8786"', scheduler)
+    expected = '"local", "serial" or an address such as "tcp://host:8786"'
+    require(isinstance(scheduler, str) and "://" in scheduler, "scheduler", expected, scheduler)
+    from distributed.comm.registry import backends
+
+    protocol, _, rest = scheduler.partition("://")
+    known = sorted(name for name in backends if name != "inproc")
+    require(protocol in known, "scheduler", f"an address of protocol {', '.join(known)} (e.g. tcp://host:8786)", scheduler)
+    host, _, port = rest.rpartition(":")
+    require(bool(host) and port.isdigit() and 0 < int(port) < 65536, "scheduler", f"{protocol}://HOST:PORT with a port in 1..65535", scheduler)
     return "remote"
 
 
-def _run_dask(todo: list[Key], scenario, p: Perturbations, seed: int, fly_options, *, scheduler, n_workers, record: Callable) -> None:
-    """Submit every flight, record each as it completes; on any exit cancel what is left and close
-    the client (and the LocalCluster this call started)."""
-    from dask.base import tokenize
-    from dask.distributed import Client, LocalCluster, as_completed
+# --- execution -----------------------------------------------------------------------------------------
+class _Stop:
+    signum: int | None = None
 
-    cluster = None
-    if scheduler is None or scheduler == "local":
-        workers = n_workers or usable_cores()
-        with _workers_ignore_ctrl_c():
-            # silence_logs: the workers' warnings (e.g. about flights cut off by Ctrl-C) are not the user's news
-            cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=":0", silence_logs=logging.ERROR)
-        client = Client(cluster)
-    else:
-        client = Client(scheduler)
-    futures = {}
-    try:
-        token = tokenize(scenario, p.to_dict(), seed, sorted((k, repr(v)) for k, v in fly_options.items()))
-        for c, i in todo:
-            fut = client.submit(flight_row, c, scenario, p, seed, i, fly_options, key=f"quadctl-flight-{c}-{i}-{token}", retries=1)
-            futures[fut] = (c, i)
-        for fut in as_completed(list(futures)):
-            c, i = futures[fut]
-            try:
-                row = fut.result()
-            except Exception as exc:  # noqa: BLE001  e.g. a worker killed twice: the sweep goes on
-                row = error_row(c, scenario, seed, i, f"{type(exc).__name__}: {exc}")
-            record(row)
-            fut.release()
-    finally:
-        if futures and cluster is None:  # a cluster of others' goes on running: stop our flights
-            client.cancel(list(futures))
-        client.close()
-        if cluster is not None:  # ours: closing it stops everything (cancelling first makes workers log)
-            cluster.close()
+    def check(self) -> None:
+        if self.signum is not None:
+            raise KeyboardInterrupt
 
 
 @contextlib.contextmanager
-def _workers_ignore_ctrl_c():
-    """Ignore SIGINT while the LocalCluster spawns its worker processes, which inherit that.
-
-    Ctrl-C in a terminal signals the whole process group: without this every worker prints a
-    KeyboardInterrupt traceback. This way only the client sees it, cancels, and closes the cluster.
-    (Signal handlers can only be set from the main thread; elsewhere this does nothing.)
-    """
+def _signals_interrupt():
+    """SIGINT and SIGTERM: remember the signal and raise KeyboardInterrupt in the main thread (the
+    first one only: the clean-up after it is not interrupted). The flag stays set even where the
+    exception is swallowed (a garbage-collection callback, a __del__): the waiting loops check it."""
+    stop = _Stop()
     if threading.current_thread() is not threading.main_thread():
-        yield
+        yield stop
         return
-    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+    def handler(signum, frame):
+        if stop.signum is None:
+            stop.signum = signum
+            raise KeyboardInterrupt
+
+    previous = {s: signal.signal(s, handler) for s in (signal.SIGINT, signal.SIGTERM)}
     try:
-        yield
+        yield stop
     finally:
-        signal.signal(signal.SIGINT, previous)
+        for s, h in previous.items():
+            signal.signal(s, h)
+
+
+def _run_serial(todo: list[Key], job: SweepJob, record: Callable, stop: _Stop) -> None:
+    """In this process, in batches of about :data:`BATCH_SECONDS` (so the parts stay few)."""
+    sizer = _BatchSizer(1)
+    pending = deque(todo)
+    while pending:
+        stop.check()
+        chunk = [pending.popleft() for _ in range(sizer.next(len(pending)))]
+        table = fly_batch(job, chunk)
+        sizer.observe(table)
+        record(table)
+
+
+def _run_dask(todo: list[Key], job: SweepJob, *, scheduler, n_workers, record: Callable, stop: _Stop) -> None:
+    """Keep two batches per worker thread in flight, record each as it completes; on any exit cancel
+    what is left and close the client (and stop the LocalCluster this call started)."""
+    from distributed import wait
+
+    cluster, client = _connect(scheduler, n_workers)
+    running: dict[Any, list[Key]] = {}
+    try:
+        stop.check()
+        slots = max(1, sum(w.get("nthreads", 1) for w in client.scheduler_info()["workers"].values()))
+        shared = client.scatter(job, broadcast=True, hash=False)  # sent once to each worker
+        sizer = _BatchSizer(slots)
+        pending = deque(todo)
+        while pending or running:
+            while pending and len(running) < 2 * slots:
+                chunk = [pending.popleft() for _ in range(sizer.next(len(pending)))]
+                running[client.submit(fly_batch, shared, chunk, pure=False, retries=1)] = chunk
+            stop.check()
+            try:
+                finished, _ = wait(list(running), timeout=POLL_S, return_when="FIRST_COMPLETED")
+            except TimeoutError:
+                continue
+            for fut in finished:
+                chunk = running.pop(fut)
+                try:
+                    table = fut.result()
+                except Exception as exc:  # noqa: BLE001  e.g. a worker killed twice: the sweep goes on
+                    table = rows_table(error_row(c, job.scenario, job.seed, i, f"{type(exc).__name__}: {exc}") for c, i in chunk)
+                sizer.observe(table)
+                record(table)
+                fut.release()
+            stop.check()
+    finally:
+        _shut_down(client, cluster, list(running))
+
+
+class _BatchSizer:
+    """Flights per task: a few until flight times are known, then about :data:`BATCH_SECONDS` of
+    work, and never more than an even share of what is left (so no worker idles at the end)."""
+
+    def __init__(self, slots: int) -> None:
+        self.slots, self.flights, self.seconds = slots, 0, 0.0
+
+    def observe(self, table) -> None:
+        walls = [w for w in table.column("wall_s").to_pylist() if w is not None and math.isfinite(w)]
+        self.flights += len(walls)
+        self.seconds += sum(walls)
+
+    def next(self, remaining: int) -> int:
+        size = 2 if not self.flights else round(BATCH_SECONDS / max(self.seconds / self.flights, 1e-4))
+        share = math.ceil(remaining / (2 * self.slots))
+        return max(1, min(size, share, 256, remaining))
+
+
+def _connect(scheduler: str | None, n_workers: int | None):
+    """(cluster or None, client): a LocalCluster started here, or a client of a running scheduler."""
+    from distributed import Client
+
+    if scheduler not in (None, "local"):
+        try:
+            return None, Client(scheduler, timeout=f"{CONNECT_TIMEOUT_S}s")
+        except (OSError, TimeoutError) as exc:
+            raise ConfigError(f"scheduler {scheduler!r} did not answer within {CONNECT_TIMEOUT_S:g} s ({type(exc).__name__}); is it running?") from None
+    cluster = _local_cluster(n_workers or usable_cores())
+    try:
+        return cluster, Client(cluster)
+    except BaseException:
+        _stop_cluster(cluster)
+        raise
+
+
+def _local_cluster(workers: int):
+    """A LocalCluster whose worker processes fork from a server that imported quadctl once and that
+    was started with SIGINT blocked: a terminal's Ctrl-C (sent to the whole process group) reaches
+    only this process, which stops the workers itself; nothing is lost meanwhile (the signal is
+    blocked, not ignored, while the server starts)."""
+    import multiprocessing
+    import multiprocessing.forkserver
+
+    import dask
+    from distributed import LocalCluster
+
+    context = multiprocessing.get_context("forkserver")
+    context.set_forkserver_preload(["quadctl.montecarlo.table", "distributed", "pyarrow"])
+    blocked = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    try:
+        multiprocessing.forkserver.ensure_running()
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, blocked)
+    with dask.config.set({"distributed.worker.multiprocessing-method": "forkserver"}):
+        # silence_logs: the workers' warnings (e.g. about flights cut off by a stop) are not the user's news
+        return LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None, silence_logs=logging.ERROR)
+
+
+def _shut_down(client, cluster, running: list) -> None:
+    """Stop our flights: on a cluster of others' cancel them; ours is stopped whole."""
+    try:
+        if running and cluster is None:
+            client.cancel(running)
+        client.close(timeout=2)
+    except Exception:  # noqa: BLE001  a lost scheduler: nothing left to tell
+        pass
+    if cluster is not None:
+        _stop_cluster(cluster)
+
+
+def _stop_cluster(cluster) -> None:
+    """Kill the worker processes (their flights in progress are not wanted), then close the cluster."""
+    for nanny in list(cluster.workers.values()):
+        nanny.auto_restart = False
+        pid = getattr(getattr(getattr(nanny, "process", None), "process", None), "pid", None)
+        if pid:
+            with contextlib.suppress(OSError):
+                os.kill(pid, signal.SIGKILL)
+    with contextlib.suppress(Exception):
+        cluster.close(timeout=2)
 
 
 def usable_cores() -> int:
@@ -196,6 +363,7 @@ class _Progress:
     def __init__(self, total: int, *, initial: int, failures: int, enabled: bool) -> None:
         self.total, self.n, self.failures, self.enabled = total, initial, failures, enabled
         self.bar = None
+        self.closed = False
         if not enabled:
             return
         try:
@@ -207,22 +375,26 @@ class _Progress:
         self.bar = tqdm(total=total, initial=initial, desc="montecarlo", unit="flight", file=sys.stderr, dynamic_ncols=True, mininterval=0.1 if tty else 10.0)
         self.bar.set_postfix(failed=failures)
 
-    def update(self, *, failed: bool) -> None:
-        self.n += 1
-        self.failures += int(failed)
+    def update(self, n: int, *, failed: int) -> None:
+        self.n += n
+        self.failures += failed
         if not self.enabled:
             return
         if self.bar is None:
             self._print()
         else:
             self.bar.set_postfix(failed=self.failures, refresh=False)
-            self.bar.update(1)
+            self.bar.update(n)
 
     def _print(self) -> None:
         print(f"\rmontecarlo: {self.n}/{self.total} flights, {self.failures} failed", end="", file=sys.stderr, flush=True)
 
     def close(self) -> None:
+        if self.closed:
+            return
+        self.closed = True
         if self.bar is not None:
             self.bar.close()
         elif self.enabled:
             print(file=sys.stderr)
+

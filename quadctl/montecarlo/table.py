@@ -2,9 +2,10 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time as wallclock
-from collections.abc import Iterable, Mapping
+from collections.abc import Iterable, Mapping, Sequence
 from typing import Any
 
 from quadctl.metrics import ESI_STATES, INPUTS
@@ -74,6 +75,23 @@ def error_row(controller: str, scenario: Any, seed: int, sample_id: int, message
     return row
 
 
+@dataclasses.dataclass(frozen=True)
+class SweepJob:
+    """What every flight of a sweep shares; sent to each worker once. ``scenario`` is the loaded
+    Scenario (a file is read once, by the client, so an edit during the sweep cannot reach it)."""
+
+    scenario: Any
+    perturbations: Perturbations
+    seed: int
+    fly_options: Mapping[str, Any]
+
+
+def fly_batch(job: SweepJob, keys: Sequence[tuple[str, int]]):
+    """Fly the (controller, sample id) pairs ``keys`` one after the other: their rows as a pyarrow
+    Table (one task of a sweep: many flights per task, their rows travelling together)."""
+    return rows_table([flight_row(c, job.scenario, job.perturbations, job.seed, i, job.fly_options) for c, i in keys])
+
+
 def flight_row(
     controller: str,
     scenario: Any,
@@ -108,13 +126,39 @@ def flight_row(
     return row
 
 
+def arrow_schema():
+    """The pyarrow schema of the table: strings, int64 ids, float64 everything else."""
+    import pyarrow as pa
+
+    return pa.schema([(c, pa.string() if c in _STR_COLUMNS else pa.int64() if c in _INT_COLUMNS else pa.float64()) for c in COLUMNS])
+
+
+def rows_table(rows: Iterable[Mapping[str, Any]]):
+    """Rows as a pyarrow Table of :data:`COLUMNS` (what a batch of flights travels and is stored as)."""
+    import pyarrow as pa
+
+    rows = list(rows)
+    columns = {}
+    for c in COLUMNS:
+        values = [r.get(c, math.nan) for r in rows]
+        if c in _STR_COLUMNS:
+            values = ["" if isinstance(v, float) and math.isnan(v) else str(v) for v in values]
+        columns[c] = values
+    return pa.Table.from_pydict(columns, schema=arrow_schema())
+
+
 def results_frame(rows: Iterable[Mapping[str, Any]]):
     """The sweep table from rows: the columns of :data:`COLUMNS` in order, fixed dtypes,
     sorted by (controller, sample_id)."""
     import pandas as pd
 
     rows = list(rows)
-    df = pd.DataFrame([{c: r.get(c, math.nan) for c in COLUMNS} for r in rows], columns=list(COLUMNS))
+    return typed_frame(pd.DataFrame([{c: r.get(c, math.nan) for c in COLUMNS} for r in rows], columns=list(COLUMNS)))
+
+
+def typed_frame(df):
+    """``df`` (of :data:`COLUMNS`) with the table's dtypes, sorted by (controller, sample_id)."""
+    df = df[list(COLUMNS)].copy()
     for c in COLUMNS:
         if c in _STR_COLUMNS:
             df[c] = df[c].fillna("").astype(str)

@@ -1,0 +1,176 @@
+"""What defines the flights of a sweep, as plain JSON and a hash: the scenario (its file's bytes and
+the Scenario it loads to), the seed, the perturbations, every fly option at its effective value, each
+controller's gains and code, quadctl's code and the numerical libraries' versions.
+
+A sweep directory records this (sweep.json) and every part file carries its hash, so a resumed sweep
+can only add flights of exactly the same definition (quadctl.montecarlo.store).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import enum
+import hashlib
+import inspect
+import json
+import math
+from collections.abc import Mapping
+from functools import lru_cache
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+# the libraries whose version can move a flight's numbers
+LIBRARIES = ("mujoco", "numba", "numpy")
+
+
+def canonical(value: Any) -> Any:
+    """``value`` as JSON-able data that is equal exactly when the values are: floats by their exact
+    repr, arrays by dtype, shape and a hash of their bytes, dataclasses and objects by type and fields."""
+    if value is None or isinstance(value, (bool, str)):
+        return value
+    if isinstance(value, (int, np.integer)):
+        return int(value)
+    if isinstance(value, (float, np.floating)):
+        f = float(value)
+        return f if math.isfinite(f) else repr(f)  # JSON has no inf / nan
+    if isinstance(value, enum.Enum):
+        return f"{type(value).__qualname__}.{value.name}"
+    if isinstance(value, np.ndarray):
+        data = np.ascontiguousarray(value)
+        return {"array": str(data.dtype), "shape": list(data.shape), "sha256": hashlib.sha256(data.tobytes()).hexdigest()}
+    if isinstance(value, Path):
+        return str(value)
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        fields = {f.name: canonical(getattr(value, f.name)) for f in dataclasses.fields(value)}
+        return {"type": _type_name(value), **fields}
+    if isinstance(value, Mapping):
+        return {str(k): canonical(v) for k, v in sorted(value.items(), key=lambda kv: str(kv[0]))}
+    if isinstance(value, (list, tuple)):
+        return [canonical(v) for v in value]
+    if isinstance(value, (set, frozenset)):
+        return sorted((canonical(v) for v in value), key=repr)
+    if isinstance(value, type) or callable(value):
+        return {"callable": _type_name(value) if isinstance(value, type) else f"{getattr(value, '__module__', '')}.{getattr(value, '__qualname__', repr(value))}"}
+    state = getattr(value, "__dict__", None)
+    if state is not None:
+        return {"type": _type_name(value), **{k: canonical(v) for k, v in sorted(state.items())}}
+    return {"type": _type_name(value), "repr": repr(value)}
+
+
+def _type_name(value: Any) -> str:
+    cls = value if isinstance(value, type) else type(value)
+    return f"{cls.__module__}.{cls.__qualname__}"
+
+
+def digest(value: Any) -> str:
+    """The sha256 of ``value``'s canonical JSON."""
+    return hashlib.sha256(json.dumps(canonical(value), sort_keys=True, separators=(",", ":")).encode()).hexdigest()
+
+
+def scenario_record(argument: Any, scenario: Any) -> dict[str, Any]:
+    """The scenario as flown (``scenario``: the loaded Scenario) and, for a file, its bytes' hash."""
+    record: dict[str, Any] = {"name": scenario.name, "sha256": digest(scenario)}
+    from quadctl.scenarios.files import is_scenario_path
+
+    if not isinstance(argument, str) or not is_scenario_path(argument):
+        return record
+    path = Path(argument)
+    try:
+        record["file_sha256"] = hashlib.sha256(path.read_bytes()).hexdigest()
+    except OSError:  # loaded a moment ago; vanished since: the loaded Scenario's hash still holds it
+        pass
+    record["file"] = str(path.resolve())
+    return record
+
+
+def effective_fly_options(fly_options: Mapping[str, Any]) -> dict[str, Any]:
+    """Every option of :func:`quadctl.runner.fly` a sweep passes on, at the value the flight will use:
+    the defaults filled in and ``control_dt=None`` written as the physics step it means."""
+    from quadctl.montecarlo.sampling import SAMPLE_ARGUMENTS
+    from quadctl.runner import fly
+
+    out: dict[str, Any] = {}
+    for name, parameter in inspect.signature(fly).parameters.items():
+        if parameter.kind is not inspect.Parameter.KEYWORD_ONLY or name in SAMPLE_ARGUMENTS:
+            continue
+        out[name] = fly_options.get(name, parameter.default)
+    if out.get("control_dt") is None:
+        out["control_dt"] = out["physics_dt"]
+    else:
+        out["control_dt"] = float(out["control_dt"])
+    out["physics_dt"] = float(out["physics_dt"])
+    return out
+
+
+def controller_record(name: str, fly_options: Mapping[str, Any]) -> str:
+    """A hash of the gains controller ``name`` flies with (the defaults, or ``gains`` with
+    ``set_gains``) and of the source files of its class and its gains' class."""
+    from quadctl.controllers import make_gains
+    from quadctl.controllers.base import controller_entry
+
+    entry = controller_entry(name)
+    gains = make_gains(name, fly_options.get("gains"), **dict(fly_options.get("set_gains") or {}))
+    sources = sorted({_source_hash(entry.factory), _source_hash(entry.gains_type)})
+    return digest({"gains": gains, "sources": sources})
+
+
+def _source_hash(obj: Any) -> str:
+    try:
+        path = inspect.getsourcefile(obj)
+    except TypeError:  # built in: no file
+        path = None
+    return _file_hash(path) if path else _type_name(obj)
+
+
+@lru_cache(maxsize=256)
+def _file_hash(path: str) -> str:
+    try:
+        return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+    except OSError:
+        return f"unreadable:{path}"
+
+
+@lru_cache(maxsize=1)
+def code_record() -> dict[str, Any]:
+    """quadctl's version, a hash of each of its .py files (by path in the package) and the versions of
+    :data:`LIBRARIES`."""
+    import importlib.metadata
+
+    import quadctl
+
+    root = Path(quadctl.__file__).parent
+    files = {}
+    for path in sorted(root.rglob("*.py")):
+        if "__pycache__" not in path.parts:
+            files[path.relative_to(root).as_posix()] = hashlib.sha256(path.read_bytes()).hexdigest()[:16]
+    libraries = {}
+    for lib in LIBRARIES:
+        try:
+            libraries[lib] = importlib.metadata.version(lib)
+        except importlib.metadata.PackageNotFoundError:
+            libraries[lib] = "absent"
+    return {"quadctl": quadctl.__version__, "libraries": libraries, "files": files}
+
+
+def sweep_definition(scenario_argument: Any, scenario: Any, seed: int, perturbations: Any, fly_options: Mapping[str, Any]) -> dict[str, Any]:
+    """What every flight of a sweep shares (controllers and sample ids aside), as plain JSON."""
+    return {
+        "scenario": scenario_record(scenario_argument, scenario),
+        "seed": int(seed),
+        "perturbations": canonical(perturbations),
+        "fly_options": canonical(effective_fly_options(fly_options)),
+        "code": code_record(),
+    }
+
+
+def differences(old: Any, new: Any, prefix: str = "") -> list[str]:
+    """The dotted paths at which two JSON values differ (at most the first few of a big change)."""
+    if isinstance(old, dict) and isinstance(new, dict):
+        out = []
+        for key in sorted(set(old) | set(new)):
+            out += differences(old.get(key), new.get(key), f"{prefix}.{key}" if prefix else str(key))
+        return out
+    return [] if old == new else [prefix or "(all)"]
+
