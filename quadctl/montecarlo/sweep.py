@@ -114,7 +114,7 @@ def run_montecarlo(
         wanted = [(c, i) for i in ids for c in names]  # by sample id first: a partial sweep stays paired
         kept = {k: done[k] for k in wanted if k in done and done[k]["status"] in ("ok", "diverged")}
         todo = [k for k in wanted if k not in kept]
-        job = SweepJob(loaded, p, seed, dict(fly_options))
+        job = SweepJob(loaded, p, seed, dict(fly_options), scenario if isinstance(scenario, str) else None)
         batches: list[Any] = [rows_table(kept.values())] if kept else []
         bar = _Progress(len(wanted), initial=len(kept), failures=sum(r["status"] != "ok" for r in kept.values()), enabled=progress)
 
@@ -237,7 +237,10 @@ def _run_dask(todo: list[Key], job: SweepJob, *, scheduler, n_workers, record: C
     what is left and close the client (and stop the LocalCluster this call started)."""
     from distributed import wait
 
-    cluster, client = _connect(scheduler, n_workers)
+    from quadctl.montecarlo.warm import warm_spec
+
+    names = list(dict.fromkeys(c for c, _ in todo))
+    cluster, client = _connect(scheduler, n_workers, warm_spec(names, job.scenario_argument, job.perturbations, job.seed, job.fly_options), stop)
     running: dict[Any, list[Key]] = {}
     try:
         stop.check()
@@ -286,7 +289,7 @@ class _BatchSizer:
         return max(1, min(size, share, 256, remaining))
 
 
-def _connect(scheduler: str | None, n_workers: int | None):
+def _connect(scheduler: str | None, n_workers: int | None, warm: str, stop: _Stop):
     """(cluster or None, client): a LocalCluster started here, or a client of a running scheduler."""
     from distributed import Client
 
@@ -295,7 +298,7 @@ def _connect(scheduler: str | None, n_workers: int | None):
             return None, Client(scheduler, timeout=f"{CONNECT_TIMEOUT_S}s")
         except (OSError, TimeoutError) as exc:
             raise ConfigError(f"scheduler {scheduler!r} did not answer within {CONNECT_TIMEOUT_S:g} s ({type(exc).__name__}); is it running?") from None
-    cluster = _local_cluster(n_workers or usable_cores())
+    cluster = _start_local_cluster(n_workers or usable_cores(), warm, stop)
     try:
         return cluster, Client(cluster)
     except BaseException:
@@ -303,24 +306,63 @@ def _connect(scheduler: str | None, n_workers: int | None):
         raise
 
 
-def _local_cluster(workers: int):
-    """A LocalCluster whose worker processes fork from a server that imported quadctl once and that
-    was started with SIGINT blocked: a terminal's Ctrl-C (sent to the whole process group) reaches
-    only this process, which stops the workers itself; nothing is lost meanwhile (the signal is
-    blocked, not ignored, while the server starts)."""
+def _start_local_cluster(workers: int, warm: str, stop: _Stop):
+    """Start the cluster in a helper thread while this one waits, interruptibly: a signal during the
+    start kills the fork server and the workers it forked, and does not wait for the rest."""
+    started: dict[str, Any] = {}
+
+    def start() -> None:
+        blocked = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})  # this thread only
+        try:
+            cluster = _local_cluster(workers, warm)
+        except BaseException as exc:  # noqa: BLE001  handed to the waiting thread
+            started["error"] = exc
+            return
+        finally:
+            signal.pthread_sigmask(signal.SIG_SETMASK, blocked)
+        if stop.signum is not None:  # given up meanwhile
+            _stop_cluster(cluster)
+        started["cluster"] = cluster
+
+    thread = threading.Thread(target=start, name="quadctl-cluster-start", daemon=True)
+    thread.start()
+    try:
+        while thread.is_alive():
+            thread.join(POLL_S)
+            stop.check()
+    except BaseException:
+        logging.getLogger("distributed").setLevel(logging.CRITICAL)  # the abandoned start's complaints are no news
+        _kill_fork_server()
+        raise
+    if "error" in started:
+        raise started["error"]
+    return started["cluster"]
+
+
+def _local_cluster(workers: int, warm: str):
+    """A LocalCluster whose worker processes fork from a server that imported quadctl and loaded the
+    sweep's compiled steps once (quadctl.montecarlo.warm) and that runs with SIGINT blocked, as they
+    do: a terminal's Ctrl-C (sent to the whole process group) reaches only this process, which stops
+    the workers itself. Called with SIGINT blocked in the calling thread (the server inherits that)."""
     import multiprocessing
     import multiprocessing.forkserver
 
     import dask
     from distributed import LocalCluster
 
+    from quadctl.montecarlo.warm import ENVIRONMENT
+
     context = multiprocessing.get_context("forkserver")
-    context.set_forkserver_preload(["quadctl.montecarlo.table", "distributed", "pyarrow"])
-    blocked = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    context.set_forkserver_preload(["quadctl.montecarlo.warm"])
+    before = os.environ.get(ENVIRONMENT)
+    os.environ[ENVIRONMENT] = warm
     try:
-        multiprocessing.forkserver.ensure_running()
+        multiprocessing.forkserver.ensure_running()  # a no-op while a server of this process runs
     finally:
-        signal.pthread_sigmask(signal.SIG_SETMASK, blocked)
+        if before is None:
+            del os.environ[ENVIRONMENT]
+        else:
+            os.environ[ENVIRONMENT] = before
     with dask.config.set({"distributed.worker.multiprocessing-method": "forkserver"}):
         # silence_logs: the workers' warnings (e.g. about flights cut off by a stop) are not the user's news
         return LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None, silence_logs=logging.ERROR)
@@ -339,15 +381,52 @@ def _shut_down(client, cluster, running: list) -> None:
 
 
 def _stop_cluster(cluster) -> None:
-    """Kill the worker processes (their flights in progress are not wanted), then close the cluster."""
+    """Kill the worker processes and their fork server (the flights in progress are not wanted, the
+    results are in), then close the cluster."""
     for nanny in list(cluster.workers.values()):
         nanny.auto_restart = False
-        pid = getattr(getattr(getattr(nanny, "process", None), "process", None), "pid", None)
-        if pid:
-            with contextlib.suppress(OSError):
-                os.kill(pid, signal.SIGKILL)
+    _kill_fork_server()
     with contextlib.suppress(Exception):
         cluster.close(timeout=2)
+
+
+def _kill_fork_server() -> None:
+    """SIGKILL the fork server of this process and every process it forked (the workers), and reap
+    it, so the next sweep starts a fresh one (warmed for its own flights)."""
+    import multiprocessing.forkserver as mpfs
+
+    server = getattr(mpfs, "_forkserver", None)
+    pid = getattr(server, "_forkserver_pid", None)
+    if not pid:
+        return
+    for child in [*_descendants(pid), pid]:
+        with contextlib.suppress(OSError):
+            os.kill(child, signal.SIGKILL)
+    with contextlib.suppress(Exception):
+        server._stop()  # closes its pipes and reaps it; ensure_running() then starts a new one
+
+
+def _descendants(pid: int) -> list[int]:
+    """The processes below ``pid`` (Linux /proc; elsewhere none: dask's own parent watch remains)."""
+    children: dict[int, list[int]] = {}
+    try:
+        entries = os.listdir("/proc")
+    except OSError:
+        return []
+    for entry in entries:
+        if entry.isdigit():
+            try:
+                with open(f"/proc/{entry}/stat") as f:
+                    ppid = int(f.read().rsplit(")", 1)[1].split()[1])
+            except (OSError, ValueError, IndexError):
+                continue
+            children.setdefault(ppid, []).append(int(entry))
+    out, stack = [], [pid]
+    while stack:
+        for child in children.get(stack.pop(), []):
+            out.append(child)
+            stack.append(child)
+    return out
 
 
 def usable_cores() -> int:

@@ -84,6 +84,7 @@ class SweepJob:
     perturbations: Perturbations
     seed: int
     fly_options: Mapping[str, Any]
+    scenario_argument: str | None = None  # the name or file it was loaded from (for the workers' warm-up)
 
 
 def fly_batch(job: SweepJob, keys: Sequence[tuple[str, int]]):
