@@ -17,7 +17,6 @@ import pandas as pd
 import pytest
 
 import quadctl.montecarlo as mc
-import quadctl.montecarlo.sweep
 import quadctl.montecarlo.table
 from quadctl.cli import main
 from quadctl.controllers import controller_names
@@ -166,31 +165,38 @@ def test_sample_replays_by_id(serial_table):
     same(alone, serial_table[(serial_table.controller == row.controller) & (serial_table.sample_id == row.sample_id)].reset_index(drop=True))
 
 
+def rows_on_disk(out_dir) -> int:
+    return sum(len(pd.read_parquet(f)) for f in (out_dir / "parts").glob("*.parquet"))
+
+
+def count_flights(monkeypatch) -> list:
+    """Record (controller, sample id) of every flight flown in this process from now on."""
+    real_row, flown = mc.table.flight_row, []
+
+    def counting(controller, scenario, p, seed, sample_id, options):
+        flown.append((controller, sample_id))
+        return real_row(controller, scenario, p, seed, sample_id, options)
+
+    monkeypatch.setattr(mc.table, "flight_row", counting)
+    return flown
+
+
 def test_serial_and_dask_give_identical_tables(serial_table, tmp_path, monkeypatch):
-    df = run_montecarlo(CONTROLLERS, "1", RUNS, SEED, MIXED, scheduler="local", n_workers=2, out_dir=tmp_path, progress=False)
+    # the first half on a 2-worker LocalCluster, then the rest in this process: only the new pairs are flown
+    first = run_montecarlo(CONTROLLERS, "1", RUNS // 2, SEED, MIXED, scheduler="local", n_workers=2, out_dir=tmp_path, progress=False)
+    same(first, serial_table[serial_table.sample_id < RUNS // 2].reset_index(drop=True))
+    flown = count_flights(monkeypatch)
+    df = run_montecarlo(CONTROLLERS, "1", RUNS, SEED, MIXED, scheduler="serial", out_dir=tmp_path, progress=False)
+    assert sorted(flown) == sorted((c, i) for c in CONTROLLERS for i in range(RUNS // 2, RUNS))
     same(df, serial_table)
     same(pd.read_parquet(tmp_path / "results.parquet"), serial_table)
-    parts = sorted((tmp_path / "parts").glob("*.parquet"))
-    assert len(parts) == len(serial_table)
-    # flights lost (parts deleted, as a sweep killed before writing them): a rerun flies only those
-    for f in parts[1::4]:
-        f.unlink()
-    (tmp_path / "results.parquet").unlink()
-    flown = []
-    real_row = mc.sweep.flight_row
-
-    def counting(*args):
-        flown.append(args[0:5:4])
-        return real_row(*args)
-
-    monkeypatch.setattr(mc.sweep, "flight_row", counting)
-    again = run_montecarlo(CONTROLLERS, "1", RUNS, SEED, MIXED, scheduler="serial", out_dir=tmp_path, progress=False)
-    assert len(flown) == len(parts[1::4])
-    same(again, serial_table)
+    assert len(list((tmp_path / "parts").glob("*.parquet"))) == 1 and rows_on_disk(tmp_path) == len(serial_table)  # compacted
+    # all on the cluster at once: the same table, bitwise
+    same(run_montecarlo(CONTROLLERS, "1", RUNS, SEED, MIXED, scheduler="local", n_workers=2, progress=False), serial_table)
 
 
 def test_resume_after_an_interruption_gives_the_uninterrupted_table(serial_table, tmp_path, monkeypatch):
-    real_row = mc.sweep.flight_row
+    real_row = mc.table.flight_row
     flown = []
 
     def interrupted(controller, scenario, p, seed, sample_id, options):
@@ -199,45 +205,47 @@ def test_resume_after_an_interruption_gives_the_uninterrupted_table(serial_table
         flown.append((controller, sample_id))
         return real_row(controller, scenario, p, seed, sample_id, options)
 
-    monkeypatch.setattr(mc.sweep, "flight_row", interrupted)
+    monkeypatch.setattr(mc.table, "flight_row", interrupted)
     with pytest.raises(KeyboardInterrupt):
         run_montecarlo(CONTROLLERS, "1", RUNS, SEED, MIXED, scheduler="serial", out_dir=tmp_path, progress=False)
-    assert len(list((tmp_path / "parts").glob("*.parquet"))) == 5  # what finished is kept
+    assert rows_on_disk(tmp_path) == 5  # every finished flight is kept
     assert not (tmp_path / "results.parquet").exists()
-    (tmp_path / "parts" / "junk-000099.parquet").write_bytes(b"not parquet")  # a damaged part is flown again
-    (tmp_path / "parts" / "x-000001.parquet.tmp").write_bytes(b"half")  # a write cut short is dropped
+    (tmp_path / "parts" / "0123456789ab-000099.parquet").write_bytes(b"not parquet")  # a damaged part of ours: flown again
+    (tmp_path / "parts" / ".0123456789ab-000001.parquet.0badcafe.tmp").write_bytes(b"half")  # a write cut short is dropped
+    (tmp_path / "parts" / "notes.txt").write_text("mine")  # not the sweep's: left alone
 
     def counting(controller, scenario, p, seed, sample_id, options):
         flown.append((controller, sample_id))
         return real_row(controller, scenario, p, seed, sample_id, options)
 
-    monkeypatch.setattr(mc.sweep, "flight_row", counting)
+    monkeypatch.setattr(mc.table, "flight_row", counting)
     df = run_montecarlo(CONTROLLERS, "1", RUNS, SEED, MIXED, scheduler="serial", out_dir=tmp_path, progress=False)
     assert len(flown) == len(serial_table)  # each flight flown once over both calls
     same(df, serial_table)
     same(pd.read_parquet(tmp_path / "results.parquet"), serial_table)
     csv = pd.read_csv(tmp_path / "results.csv", keep_default_na=False, na_values=[""])
     np.testing.assert_array_equal(csv.esi_x.to_numpy(), serial_table.esi_x.to_numpy())
+    assert (tmp_path / "parts" / "notes.txt").read_text() == "mine" and not list((tmp_path / "parts").glob(".*.tmp"))
 
     # other settings in the same directory are refused; resume=False starts over
     with pytest.raises(ConfigError, match="seed"):
         run_montecarlo(CONTROLLERS, "1", RUNS, SEED + 1, MIXED, scheduler="serial", out_dir=tmp_path, progress=False)
     flown.clear()
     run_montecarlo(CONTROLLERS[0], "1", 2, SEED + 1, MIXED, scheduler="serial", out_dir=tmp_path, progress=False, resume=False)
-    assert len(flown) == 2 and len(list((tmp_path / "parts").glob("*.parquet"))) == 2
-    assert not list((tmp_path / "parts").glob("*.tmp"))
+    assert len(flown) == 2 and rows_on_disk(tmp_path) == 2
+    assert (tmp_path / "parts" / "notes.txt").read_text() == "mine"
     # fly options at fly()'s defaults are the same settings: resumed, nothing flown again
     flown.clear()
     run_montecarlo(CONTROLLERS[0], "1", 2, SEED + 1, MIXED, scheduler="serial", out_dir=tmp_path, progress=False, plant="mujoco", start="origin")
     assert flown == []
     # a retuned controller cannot resume onto flights of its old gains; another controller may join
-    import quadctl.montecarlo.sweep as sweep
+    import quadctl.montecarlo.fingerprint as fingerprint
 
-    real = sweep.gains_fingerprint
-    monkeypatch.setattr(sweep, "gains_fingerprint", lambda c: "retuned" if c == CONTROLLERS[0] else real(c))
+    real = fingerprint.controller_record
+    monkeypatch.setattr(fingerprint, "controller_record", lambda c, o: "retuned" if c == CONTROLLERS[0] else real(c, o))
     with pytest.raises(ConfigError, match=rf"flights of {CONTROLLERS[0]} flown with other gains"):
         run_montecarlo(CONTROLLERS[0], "1", 2, SEED + 1, MIXED, scheduler="serial", out_dir=tmp_path, progress=False)
-    monkeypatch.setattr(sweep, "gains_fingerprint", real)
+    monkeypatch.setattr(fingerprint, "controller_record", real)
     run_montecarlo(CONTROLLERS, "1", 2, SEED + 1, MIXED, scheduler="serial", out_dir=tmp_path, progress=False)
     assert len(flown) == 2 and {f[0] for f in flown} == {CONTROLLERS[1]}
 
@@ -342,6 +350,7 @@ def test_quadctl_fly_sample_prints_the_row_of_the_sweep(serial_table, capsys):
         (["montecarlo", "--sensor-noise", "rate=-1"], "sensor_noise.rate must be >= 0 and finite, got -1.0"),
         (["montecarlo", "--scheduler", "everywhere"], "scheduler must be \"local\", \"serial\" or an address"),
         (["montecarlo", "--workers", "0"], "n_workers must be an integer >= 1, got 0"),
+        (["montecarlo", "--workers", "100000"], "n_workers must be <= "),
         (["fly", "--sample", "-1"], "--sample must be an integer >= 0, got -1"),
         (["fly", "--start-offset", "0.1"], "--start-offset draws a Monte Carlo sample: it needs --sample ID"),
     ],
@@ -353,7 +362,7 @@ def test_command_line_errors_print_one_line_and_exit_2(args, fragment, capsys):
 
 
 def test_ctrl_c_keeps_finished_flights_and_exits_non_zero(tmp_path, monkeypatch, capsys):
-    real_row, flown = mc.sweep.flight_row, []
+    real_row, flown = mc.table.flight_row, []
 
     def interrupted(*args):
         if len(flown) == 3:
@@ -361,12 +370,12 @@ def test_ctrl_c_keeps_finished_flights_and_exits_non_zero(tmp_path, monkeypatch,
         flown.append(args)
         return real_row(*args)
 
-    monkeypatch.setattr(mc.sweep, "flight_row", interrupted)
+    monkeypatch.setattr(mc.table, "flight_row", interrupted)
     args = ["montecarlo", "--controllers", "pid", "--runs", "6", "--scheduler", "serial", "--out", str(tmp_path), "--no-progress"]
     assert main(args) == 130
     err = [line for line in capsys.readouterr().err.strip().splitlines() if not line.startswith("quadctl: compiling")]  # notices aside
     assert err == [f"quadctl: interrupted; 3 finished flight(s) kept in {tmp_path}, run the same command again to resume"]
-    assert len(list((tmp_path / "parts").glob("*.parquet"))) == 3
+    assert rows_on_disk(tmp_path) == 3
 
 
 def test_fly_does_not_import_dask_or_pandas():

@@ -15,6 +15,7 @@ import os
 import signal
 import sys
 import threading
+import time
 from collections import deque
 from collections.abc import Callable, Iterable, Sequence
 from pathlib import Path
@@ -221,15 +222,22 @@ def _signals_interrupt():
 
 
 def _run_serial(todo: list[Key], job: SweepJob, record: Callable, stop: _Stop) -> None:
-    """In this process, in batches of about :data:`BATCH_SECONDS` (so the parts stay few)."""
-    sizer = _BatchSizer(1)
-    pending = deque(todo)
-    while pending:
-        stop.check()
-        chunk = [pending.popleft() for _ in range(sizer.next(len(pending)))]
-        table = fly_batch(job, chunk)
-        sizer.observe(table)
-        record(table)
+    """In this process; a part about every :data:`BATCH_SECONDS`, and the flights finished before
+    an interruption written before it propagates."""
+    from quadctl.montecarlo import table
+
+    buffer: list[dict[str, Any]] = []
+    written = time.perf_counter()
+    try:
+        for c, i in todo:
+            stop.check()
+            buffer.append(table.flight_row(c, job.scenario, job.perturbations, job.seed, i, job.fly_options))
+            if time.perf_counter() - written >= BATCH_SECONDS:
+                record(rows_table(buffer))
+                buffer, written = [], time.perf_counter()
+    finally:
+        if buffer:
+            record(rows_table(buffer))
 
 
 def _run_dask(todo: list[Key], job: SweepJob, *, scheduler, n_workers, record: Callable, stop: _Stop) -> None:
