@@ -104,14 +104,15 @@ def run_montecarlo(
         require(isinstance(n_workers, int) and not isinstance(n_workers, bool) and n_workers >= 1, "n_workers", "an integer >= 1", n_workers)
         require(n_workers <= limit, "n_workers", f"<= {limit} ({WORKERS_PER_CORE} x the {usable_cores()} usable cores; flights are CPU-bound)", n_workers)
 
+    remote = _connect_remote(scheduler) if mode == "remote" else None  # a scheduler that does not answer: refused now
     store = None
     done: dict[Key, dict[str, Any]] = {}
-    if out_dir is not None:
-        definition = sweep_definition(scenario, loaded, seed, p, fly_options)
-        store = SweepDirectory(out_dir, definition, {c: controller_record(c, fly_options) for c in names})
-        has_sweep = (Path(out_dir) / "sweep.json").exists()
-        done = store.open(resume=has_sweep if resume is None else bool(resume))
     try:
+        if out_dir is not None:
+            definition = sweep_definition(scenario, loaded, seed, p, fly_options)
+            store = SweepDirectory(out_dir, definition, {c: controller_record(c, fly_options) for c in names})
+            has_sweep = (Path(out_dir) / "sweep.json").exists()
+            done = store.open(resume=has_sweep if resume is None else bool(resume))
         wanted = [(c, i) for i in ids for c in names]  # by sample id first: a partial sweep stays paired
         kept = {k: done[k] for k in wanted if k in done and done[k]["status"] in ("ok", "diverged")}
         todo = [k for k in wanted if k not in kept]
@@ -131,7 +132,7 @@ def run_montecarlo(
                 if todo and mode == "serial":
                     _run_serial(todo, job, record, stop)
                 elif todo:
-                    _run_dask(todo, job, scheduler=scheduler, n_workers=n_workers, record=record, stop=stop)
+                    _run_dask(todo, job, remote=remote, n_workers=n_workers, record=record, stop=stop)
             except KeyboardInterrupt:
                 bar.close()
                 raise SweepInterrupted(stop.signum or signal.SIGINT, bar.n, store.root if store else None) from None
@@ -145,6 +146,9 @@ def run_montecarlo(
     finally:
         if store is not None:
             store.close()
+        if remote is not None:
+            with contextlib.suppress(Exception):
+                remote.close(timeout=2)
 
 
 def _final_table(batches: list[Any], wanted: list[Key]):
@@ -240,15 +244,20 @@ def _run_serial(todo: list[Key], job: SweepJob, record: Callable, stop: _Stop) -
             record(rows_table(buffer))
 
 
-def _run_dask(todo: list[Key], job: SweepJob, *, scheduler, n_workers, record: Callable, stop: _Stop) -> None:
+def _run_dask(todo: list[Key], job: SweepJob, *, remote, n_workers, record: Callable, stop: _Stop) -> None:
     """Keep two batches per worker thread in flight, record each as it completes; on any exit cancel
-    what is left and close the client (and stop the LocalCluster this call started)."""
+    what is left (on ``remote``, a client of a running cluster) or stop the LocalCluster this call
+    started."""
     from distributed import wait
 
     from quadctl.montecarlo.warm import warm_spec
 
     names = list(dict.fromkeys(c for c, _ in todo))
-    cluster, client = _connect(scheduler, n_workers, warm_spec(names, job.scenario_argument, job.perturbations, job.seed, job.fly_options), stop)
+    if remote is not None:
+        cluster, client = None, remote
+    else:
+        cluster = _start_local_cluster(n_workers or usable_cores(), warm_spec(names, job.scenario_argument, job.perturbations, job.seed, job.fly_options), stop)
+        client = _client_of(cluster)
     running: dict[Any, list[Key]] = {}
     try:
         stop.check()
@@ -297,18 +306,21 @@ class _BatchSizer:
         return max(1, min(size, share, 256, remaining))
 
 
-def _connect(scheduler: str | None, n_workers: int | None, warm: str, stop: _Stop):
-    """(cluster or None, client): a LocalCluster started here, or a client of a running scheduler."""
+def _connect_remote(scheduler: str):
+    """A client of the running scheduler at ``scheduler``, or a ConfigError within CONNECT_TIMEOUT_S."""
     from distributed import Client
 
-    if scheduler not in (None, "local"):
-        try:
-            return None, Client(scheduler, timeout=f"{CONNECT_TIMEOUT_S}s")
-        except (OSError, TimeoutError) as exc:
-            raise ConfigError(f"scheduler {scheduler!r} did not answer within {CONNECT_TIMEOUT_S:g} s ({type(exc).__name__}); is it running?") from None
-    cluster = _start_local_cluster(n_workers or usable_cores(), warm, stop)
     try:
-        return cluster, Client(cluster)
+        return Client(scheduler, timeout=f"{CONNECT_TIMEOUT_S}s")
+    except (OSError, TimeoutError) as exc:
+        raise ConfigError(f"scheduler {scheduler!r} did not answer within {CONNECT_TIMEOUT_S:g} s ({type(exc).__name__}); is it running?") from None
+
+
+def _client_of(cluster):
+    from distributed import Client
+
+    try:
+        return Client(cluster)
     except BaseException:
         _stop_cluster(cluster)
         raise
@@ -381,7 +393,8 @@ def _shut_down(client, cluster, running: list) -> None:
     try:
         if running and cluster is None:
             client.cancel(running)
-        client.close(timeout=2)
+        if cluster is not None:
+            client.close(timeout=2)
     except Exception:  # noqa: BLE001  a lost scheduler: nothing left to tell
         pass
     if cluster is not None:
