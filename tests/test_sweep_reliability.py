@@ -201,6 +201,17 @@ def wait_gone(pids, seconds: float) -> list[int]:
     return alive(pids)
 
 
+def started(proc: subprocess.Popen, out: Path, seconds: float = 120.0) -> None:
+    """Wait until the sweep of ``proc`` holds the lock of ``out`` (its signal handlers are in place)."""
+    deadline = time.monotonic() + seconds
+    lock = out / "sweep.lock"
+    while time.monotonic() < deadline and proc.poll() is None:
+        if lock.exists() and lock.read_text().strip() == f"pid {proc.pid}":
+            return
+        time.sleep(0.02)
+    raise AssertionError(f"the sweep did not start: {proc.poll()}")
+
+
 def test_defect_05_workers_are_bounded_and_sigint_during_the_cluster_start_ends_the_command(scenario_file, tmp_path, capsys):
     message = one_line_exit_2(["montecarlo", "--workers", "100000", "--scenario", str(scenario_file), "--out", str(tmp_path / "w")], capsys)
     assert "n_workers must be <= " in message and "100000" in message, message
@@ -323,9 +334,7 @@ def test_soak_a_sweep_interrupted_by_sigint_sigterm_and_sigkill_ends_with_the_un
     made = {s.name: 0 for s in set(SOAK_SIGNALS)}
     for sig in SOAK_SIGNALS:
         proc = python_m_quadctl(*args)
-        deadline = time.monotonic() + 90
-        while not _descendants(proc.pid) and time.monotonic() < deadline and proc.poll() is None:
-            time.sleep(0.02)
+        started(proc, out)
         time.sleep(float(rng.uniform(0.0, 4.0)))  # during the cluster's start, or among the flights
         below = _descendants(proc.pid)
         if proc.poll() is not None:  # finished before the signal: the sweep is complete; start it again
@@ -334,8 +343,11 @@ def test_soak_a_sweep_interrupted_by_sigint_sigterm_and_sigkill_ends_with_the_un
         proc.send_signal(sig)
         _, err = proc.communicate(timeout=60)
         made[sig.name] += 1
-        expected = {signal.SIGINT: 130, signal.SIGTERM: 143, signal.SIGKILL: -signal.SIGKILL}[sig]
-        assert proc.returncode in (expected, 0), (sig, proc.returncode, err)  # 0: it finished just before
+        # 128 + N, or ended by N itself (which a shell reports as 128 + N: Python exits so when the
+        # signal comes again during its own shutdown); 0: the sweep finished just before the signal
+        assert proc.returncode in (128 + sig, -sig, 0), (sig, proc.returncode, err)
+        if sig != signal.SIGKILL and proc.returncode != 0:
+            assert "quadctl: interrupted; " in err and "Traceback" not in err, err
         assert wait_gone(below, 10.0) == [], f"processes left after {sig.name}"
         if (out / "sweep.lock").exists():  # the lock went with the process, whatever killed it
             holder = SweepDirectory(out, {}, {})

@@ -78,7 +78,6 @@ def run_montecarlo(
     stopped; the flights finished before it stay in ``out_dir``.
     """
     from quadctl.controllers.base import controller_entry
-    from quadctl.montecarlo.fingerprint import controller_record, sweep_definition
     from quadctl.scenarios import get_scenario
 
     p = Perturbations() if perturbations is None else perturbations
@@ -104,6 +103,18 @@ def run_montecarlo(
         require(isinstance(n_workers, int) and not isinstance(n_workers, bool) and n_workers >= 1, "n_workers", "an integer >= 1", n_workers)
         require(n_workers <= limit, "n_workers", f"<= {limit} ({WORKERS_PER_CORE} x the {usable_cores()} usable cores; flights are CPU-bound)", n_workers)
 
+    with _signals_interrupt() as stop:  # from here on a signal ends the sweep in order
+        progress_bar: list[_Progress] = []
+        try:
+            return _sweep(names, scenario, loaded, ids, seed, p, fly_options, mode, scheduler, n_workers, out_dir, resume, progress, stop, progress_bar)
+        except KeyboardInterrupt:
+            kept = progress_bar[0].n if progress_bar else 0
+            raise SweepInterrupted(stop.signum or signal.SIGINT, kept, Path(out_dir) if out_dir is not None else None) from None
+
+
+def _sweep(names, scenario, loaded, ids, seed, p, fly_options, mode, scheduler, n_workers, out_dir, resume, progress, stop: _Stop, progress_bar: list):
+    from quadctl.montecarlo.fingerprint import controller_record, sweep_definition
+
     remote = _connect_remote(scheduler) if mode == "remote" else None  # a scheduler that does not answer: refused now
     store = None
     done: dict[Key, dict[str, Any]] = {}
@@ -119,6 +130,7 @@ def run_montecarlo(
         job = SweepJob(loaded, p, seed, dict(fly_options), scenario if isinstance(scenario, str) else None)
         batches: list[Any] = [rows_table(kept.values())] if kept else []
         bar = _Progress(len(wanted), initial=len(kept), failures=sum(r["status"] != "ok" for r in kept.values()), enabled=progress)
+        progress_bar.append(bar)
 
         def record(table) -> None:
             if store is not None:
@@ -127,17 +139,13 @@ def run_montecarlo(
             statuses = table.column("status").to_pylist()
             bar.update(len(statuses), failed=sum(s != "ok" for s in statuses))
 
-        with _signals_interrupt() as stop:
-            try:
-                if todo and mode == "serial":
-                    _run_serial(todo, job, record, stop)
-                elif todo:
-                    _run_dask(todo, job, remote=remote, n_workers=n_workers, record=record, stop=stop)
-            except KeyboardInterrupt:
-                bar.close()
-                raise SweepInterrupted(stop.signum or signal.SIGINT, bar.n, store.root if store else None) from None
-            finally:
-                bar.close()
+        try:
+            if todo and mode == "serial":
+                _run_serial(todo, job, record, stop)
+            elif todo:
+                _run_dask(todo, job, remote=remote, n_workers=n_workers, record=record, stop=stop)
+        finally:
+            bar.close()
         df = _final_table(batches, wanted)
         if store is not None:
             store.write_results(df)
