@@ -115,7 +115,10 @@ def run_montecarlo(
 def _sweep(names, scenario, loaded, ids, seed, p, fly_options, mode, scheduler, n_workers, out_dir, resume, progress, stop: _Stop, progress_bar: list):
     from quadctl.montecarlo.fingerprint import controller_record, sweep_definition
 
+    from quadctl.montecarlo.warm import warm_spec
+
     remote = _connect_remote(scheduler) if mode == "remote" else None  # a scheduler that does not answer: refused now
+    starting = None
     store = None
     done: dict[Key, dict[str, Any]] = {}
     try:
@@ -129,6 +132,8 @@ def _sweep(names, scenario, loaded, ids, seed, p, fly_options, mode, scheduler, 
         todo = [k for k in wanted if k not in kept]
         job = SweepJob(loaded, p, seed, dict(fly_options), scenario if isinstance(scenario, str) else None)
         batches: list[Any] = [rows_table(kept.values())] if kept else []
+        if todo and mode == "local":  # starts while the progress bar and the rest are set up
+            starting = _ClusterStart(n_workers or usable_cores(), warm_spec(names, job.scenario_argument, p, seed, fly_options))
         bar = _Progress(len(wanted), initial=len(kept), failures=sum(r["status"] != "ok" for r in kept.values()), enabled=progress)
         progress_bar.append(bar)
 
@@ -143,7 +148,7 @@ def _sweep(names, scenario, loaded, ids, seed, p, fly_options, mode, scheduler, 
             if todo and mode == "serial":
                 _run_serial(todo, job, record, stop)
             elif todo:
-                _run_dask(todo, job, remote=remote, n_workers=n_workers, record=record, stop=stop)
+                _run_dask(todo, job, remote=remote, starting=starting, record=record, stop=stop)
         finally:
             bar.close()
         df = _final_table(batches, wanted)
@@ -152,6 +157,8 @@ def _sweep(names, scenario, loaded, ids, seed, p, fly_options, mode, scheduler, 
             store.compact(batches)
         return df
     finally:
+        if starting is not None:
+            starting.cancel()  # not needed (nothing to fly, or refused), or already stopped: a no-op
         if store is not None:
             store.close()
         if remote is not None:
@@ -252,20 +259,12 @@ def _run_serial(todo: list[Key], job: SweepJob, record: Callable, stop: _Stop) -
             record(rows_table(buffer))
 
 
-def _run_dask(todo: list[Key], job: SweepJob, *, remote, n_workers, record: Callable, stop: _Stop) -> None:
+def _run_dask(todo: list[Key], job: SweepJob, *, remote, starting: _ClusterStart | None, record: Callable, stop: _Stop) -> None:
     """Keep two batches per worker thread in flight, record each as it completes; on any exit cancel
-    what is left (on ``remote``, a client of a running cluster) or stop the LocalCluster this call
-    started."""
+    what is left (on ``remote``, a client of a running cluster) or stop the LocalCluster ``starting``."""
     from distributed import wait
 
-    from quadctl.montecarlo.warm import warm_spec
-
-    names = list(dict.fromkeys(c for c, _ in todo))
-    if remote is not None:
-        cluster, client = None, remote
-    else:
-        cluster = _start_local_cluster(n_workers or usable_cores(), warm_spec(names, job.scenario_argument, job.perturbations, job.seed, job.fly_options), stop)
-        client = _client_of(cluster)
+    client = remote if remote is not None else _client_of(starting.wait(stop))
     running: dict[Any, list[Key]] = {}
     try:
         stop.check()
@@ -293,7 +292,9 @@ def _run_dask(todo: list[Key], job: SweepJob, *, remote, n_workers, record: Call
                 fut.release()
             stop.check()
     finally:
-        _shut_down(client, cluster, list(running))
+        _shut_down(client, list(running), ours=remote is None)
+        if starting is not None:
+            starting.cancel()
 
 
 class _BatchSizer:
@@ -327,44 +328,56 @@ def _connect_remote(scheduler: str):
 def _client_of(cluster):
     from distributed import Client
 
-    try:
-        return Client(cluster)
-    except BaseException:
-        _stop_cluster(cluster)
-        raise
+    return Client(cluster)
 
 
-def _start_local_cluster(workers: int, warm: str, stop: _Stop):
-    """Start the cluster in a helper thread while this one waits, interruptibly: a signal during the
-    start kills the fork server and the workers it forked, and does not wait for the rest."""
-    started: dict[str, Any] = {}
+class _ClusterStart:
+    """A LocalCluster started in a helper thread; :meth:`wait` waits for it interruptibly,
+    :meth:`cancel` stops it, or gives up its start (the fork server and the workers it forked are
+    killed; nothing of the start is waited for)."""
 
-    def start() -> None:
+    def __init__(self, workers: int, warm: str) -> None:
+        self.given_up = False
+        self.cluster = None
+        self.error: BaseException | None = None
+        self.thread = threading.Thread(target=self._start, args=(workers, warm), name="quadctl-cluster-start", daemon=True)
+        self.thread.start()
+
+    def _start(self, workers: int, warm: str) -> None:
         blocked = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})  # this thread only
         try:
             cluster = _local_cluster(workers, warm)
         except BaseException as exc:  # noqa: BLE001  handed to the waiting thread
-            started["error"] = exc
+            self.error = exc
             return
         finally:
             signal.pthread_sigmask(signal.SIG_SETMASK, blocked)
-        if stop.signum is not None:  # given up meanwhile
+        if self.given_up:
             _stop_cluster(cluster)
-        started["cluster"] = cluster
+        else:
+            self.cluster = cluster
 
-    thread = threading.Thread(target=start, name="quadctl-cluster-start", daemon=True)
-    thread.start()
-    try:
-        while thread.is_alive():
-            thread.join(POLL_S)
-            stop.check()
-    except BaseException:
-        logging.getLogger("distributed").setLevel(logging.CRITICAL)  # the abandoned start's complaints are no news
-        _kill_fork_server()
-        raise
-    if "error" in started:
-        raise started["error"]
-    return started["cluster"]
+    def wait(self, stop: _Stop):
+        try:
+            while self.thread.is_alive():
+                self.thread.join(POLL_S)
+                stop.check()
+        except BaseException:
+            self.cancel()
+            raise
+        if self.error is not None:
+            raise self.error
+        return self.cluster
+
+    def cancel(self) -> None:
+        if self.given_up:
+            return
+        self.given_up = True
+        if self.thread.is_alive():
+            logging.getLogger("distributed").setLevel(logging.CRITICAL)  # the abandoned start's complaints are no news
+            _kill_fork_server()
+        elif self.cluster is not None:
+            _stop_cluster(self.cluster)
 
 
 def _local_cluster(workers: int, warm: str):
@@ -396,24 +409,25 @@ def _local_cluster(workers: int, warm: str):
         return LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None, silence_logs=logging.ERROR)
 
 
-def _shut_down(client, cluster, running: list) -> None:
-    """Stop our flights: on a cluster of others' cancel them; ours is stopped whole."""
+def _shut_down(client, running: list, *, ours: bool) -> None:
+    """Stop our flights: on a cluster of others' cancel them (the client is closed by the caller);
+    of ours close the client (the cluster is stopped whole by its _ClusterStart)."""
     try:
-        if running and cluster is None:
+        if running and not ours:
             client.cancel(running)
-        if cluster is not None:
+        if ours:
             client.close(timeout=2)
     except Exception:  # noqa: BLE001  a lost scheduler: nothing left to tell
         pass
-    if cluster is not None:
-        _stop_cluster(cluster)
 
 
 def _stop_cluster(cluster) -> None:
     """Kill the worker processes and their fork server (the flights in progress are not wanted, the
     results are in), then close the cluster."""
+    from distributed.core import Status
+
     for nanny in list(cluster.workers.values()):
-        nanny.auto_restart = False
+        nanny.status = Status.closing_gracefully  # a worker that exits now is not restarted: its nanny closes
     _kill_fork_server()
     with contextlib.suppress(Exception):
         cluster.close(timeout=2)
