@@ -48,6 +48,17 @@ MIXED = Perturbations(
 )
 DETERMINISTIC = [c for c in COLUMNS if c not in NONDETERMINISTIC_COLUMNS]
 
+@pytest.fixture(autouse=True)
+def notices_to_the_current_stderr(monkeypatch):
+    """quadctl.cli's notice handler keeps the stderr of the first main() of the process; under
+    pytest's capture that stream is closed by a later test: point it at this test's stderr."""
+    import logging
+
+    for handler in logging.getLogger("quadctl").handlers:
+        if getattr(handler, "quadctl_cli", False):
+            monkeypatch.setattr(handler, "stream", sys.stderr)
+
+
 
 @pytest.fixture(scope="module")
 def serial_table() -> pd.DataFrame:

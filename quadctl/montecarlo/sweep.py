@@ -442,6 +442,8 @@ def _kill_fork_server() -> None:
     pid = getattr(server, "_forkserver_pid", None)
     if not pid:
         return
+    with contextlib.suppress(OSError):
+        os.kill(pid, signal.SIGSTOP)  # it forks no more while its children are found and killed
     for child in [*_descendants(pid), pid]:
         with contextlib.suppress(OSError):
             os.kill(child, signal.SIGKILL)
