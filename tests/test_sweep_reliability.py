@@ -169,6 +169,15 @@ def test_defect_03_a_locked_directory_and_parts_of_another_sweep_are_refused(sce
         sweep(scenario_file, out, 3)
 
 
+def test_a_sweep_resumed_with_fewer_runs_keeps_the_other_flights(scenario_file, tmp_path, monkeypatch):
+    out = tmp_path / "mc"
+    six = sweep(scenario_file, out, 6)
+    assert len(sweep(scenario_file, out, 3)) == 3  # the table of the three asked for; parts compacted
+    flown = count_flights(monkeypatch)
+    same(sweep(scenario_file, out, 6), six)
+    assert flown == []  # samples 3..5 were kept on disk
+
+
 def test_results_are_written_atomically_and_a_failed_write_keeps_the_old_file(scenario_file, tmp_path, monkeypatch):
     out = tmp_path / "mc"
     sweep(scenario_file, out, 2)

@@ -154,7 +154,8 @@ def _sweep(names, scenario, loaded, ids, seed, p, fly_options, mode, scheduler, 
         df = _final_table(batches, wanted)
         if store is not None:
             store.write_results(df)
-            store.compact(batches)
+            # every flight on disk stays, wanted this time or not (a sweep resumed with fewer runs keeps the others)
+            store.compact([rows_table(done.values()), *batches[1 if kept else 0 :]])
         return df
     finally:
         if starting is not None:
@@ -375,7 +376,7 @@ class _ClusterStart:
         self.given_up = True
         if self.thread.is_alive():
             logging.getLogger("distributed").setLevel(logging.CRITICAL)  # the abandoned start's complaints are no news
-            _kill_fork_server()
+            _kill_fork_server(refuse_new=True)
         elif self.cluster is not None:
             _stop_cluster(self.cluster)
 
@@ -393,6 +394,7 @@ def _local_cluster(workers: int, warm: str):
 
     from quadctl.montecarlo.warm import ENVIRONMENT
 
+    vars(multiprocessing.forkserver._forkserver).pop("ensure_running", None)  # a refusal left by a stopped sweep
     context = multiprocessing.get_context("forkserver")
     context.set_forkserver_preload(["quadctl.montecarlo.warm"])
     before = os.environ.get(ENVIRONMENT)
@@ -433,12 +435,19 @@ def _stop_cluster(cluster) -> None:
         cluster.close(timeout=2)
 
 
-def _kill_fork_server() -> None:
+def _refuse_fork_server() -> None:
+    raise RuntimeError("the sweep was stopped: no worker is started for it")
+
+
+def _kill_fork_server(*, refuse_new: bool = False) -> None:
     """SIGKILL the fork server of this process and every process it forked (the workers), and reap
-    it, so the next sweep starts a fresh one (warmed for its own flights)."""
+    it, so the next sweep starts a fresh one (warmed for its own flights). ``refuse_new``: until the
+    next sweep's cluster, no new server is started (an abandoned cluster start would start one)."""
     import multiprocessing.forkserver as mpfs
 
     server = getattr(mpfs, "_forkserver", None)
+    if refuse_new and server is not None:
+        server.ensure_running = _refuse_fork_server  # the instance's; _local_cluster takes it away
     pid = getattr(server, "_forkserver_pid", None)
     if not pid:
         return
