@@ -394,3 +394,18 @@ def test_fly_does_not_import_dask_or_pandas():
             "print(sorted(m for m in ('dask', 'distributed', 'pandas', 'pyarrow', 'tqdm') if m in sys.modules))")  # fmt: skip
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, timeout=120).stdout
     assert out.strip().splitlines()[-1] == "[]"
+
+
+def test_measure_sweep_throughput_runs_the_limit_and_the_sweep_in_one_run(tmp_path):
+    short = tmp_path / "short.toml"
+    short.write_text('name = "short"\ndescription = "a 1 s hold"\nduration = 1.0\ntransient = 0.5\n'
+                     "[[trajectory.x]]\nconstant = 1.0\n[[trajectory.y]]\nconstant = 1.0\n[[trajectory.z]]\nconstant = 1.0\n")  # fmt: skip
+    r = mc.measure_sweep_throughput(6, scenario=str(short), controller="pid", workers=1, small=2, limit_flights=2)
+    assert r["steps_per_flight"] == 112  # ceil(1 s / 0.009 s)
+    assert r["flights_per_s"] == pytest.approx(6 / r["sweep_s"]) and r["ratio"] == pytest.approx(r["flights_per_s"] / r["limit_flights_per_s"])
+    assert r["limit_flights_per_s"] == pytest.approx(sum(r["limit_before_after"]) / 2) and min(r["limit_before_after"]) > 0
+    per_flight = (r["sweep_s"] - r["small_sweep_s"]) / 4
+    assert r["fixed_cost_s"] == pytest.approx(r["small_sweep_s"] - 2 * per_flight)
+    assert len(r["load_average_before"]) == 3
+    with pytest.raises(ConfigError, match="workers"):
+        mc.measure_sweep_throughput(6, workers=10_000)

@@ -5,13 +5,15 @@ Every sample draws all of its perturbations from a stream of its own,
 (:func:`fly_sample`, ``quadctl fly --sample ID``), and the same sample id gives every controller the
 same vehicle, disturbance and start. :func:`run_montecarlo` flies (controller, sample id) pairs on
 dask.distributed (a LocalCluster it starts and closes, or a cluster at ``tcp://...``) or in-process
-(``scheduler="serial"``), writes each finished flight as it arrives, resumes an interrupted sweep and
+(``scheduler="serial"``), many flights per task, writes each finished batch as it arrives into a
+locked sweep directory that records everything defining its flights, resumes an interrupted sweep and
 returns one row per flight (:data:`COLUMNS`, docs/montecarlo.md). :func:`summarize`,
 :func:`summary_markdown` and :func:`plot_montecarlo` turn the table into statistics and plots.
 
 Modules: ``sampling`` (Perturbations, draw_sample, fly_sample), ``table`` (columns, flight_row),
-``sweep`` (run_montecarlo, dask and serial execution), ``store`` (parts on disk, resume), ``stats``
-(summaries, plots), ``cli`` (``quadctl montecarlo`` and ``fly --sample``). The names below are
+``sweep`` (run_montecarlo, dask and serial execution, signals), ``store`` (the sweep directory),
+``fingerprint`` (what defines a sweep), ``warm`` (the workers' fork server), ``stats`` (summaries,
+plots), ``throughput`` (sweep against the physics limit), ``cli`` (``quadctl montecarlo`` and ``fly --sample``). The names below are
 imported on first use, so ``import quadctl.montecarlo`` (done by the CLI's parser) stays cheap.
 """
 
@@ -23,7 +25,8 @@ from typing import TYPE_CHECKING, Any
 _EXPORTS = {
     "sampling": ("Perturbations", "draw_sample", "fly_sample", "sample_fly_arguments"),
     "table": ("COLUMNS", "METRIC_COLUMNS", "NONDETERMINISTIC_COLUMNS", "PERTURBATION_COLUMNS", "STATUSES", "flight_row", "metric_columns", "results_frame"),
-    "sweep": ("run_montecarlo",),
+    "sweep": ("SweepInterrupted", "run_montecarlo"),
+    "throughput": ("measure_sweep_throughput",),
     "stats": ("SUMMARY_COLUMNS", "plot_montecarlo", "summarize", "summary_markdown"),
     "cli": ("add_arguments", "montecarlo_main", "parse_range", "parse_sensor_noise", "perturbations_from_args"),
 }
@@ -34,7 +37,8 @@ if TYPE_CHECKING:
     from quadctl.montecarlo.cli import add_arguments, montecarlo_main, parse_range, parse_sensor_noise, perturbations_from_args
     from quadctl.montecarlo.sampling import Perturbations, draw_sample, fly_sample, sample_fly_arguments
     from quadctl.montecarlo.stats import SUMMARY_COLUMNS, plot_montecarlo, summarize, summary_markdown
-    from quadctl.montecarlo.sweep import run_montecarlo
+    from quadctl.montecarlo.sweep import SweepInterrupted, run_montecarlo
+    from quadctl.montecarlo.throughput import measure_sweep_throughput
     from quadctl.montecarlo.table import (
         COLUMNS,
         METRIC_COLUMNS,

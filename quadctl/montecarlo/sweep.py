@@ -339,6 +339,7 @@ class _ClusterStart:
 
     def __init__(self, workers: int, warm: str) -> None:
         self.given_up = False
+        self.lock = threading.Lock()  # giving up and starting the fork server exclude each other
         self.cluster = None
         self.error: BaseException | None = None
         self.thread = threading.Thread(target=self._start, args=(workers, warm), name="quadctl-cluster-start", daemon=True)
@@ -347,7 +348,7 @@ class _ClusterStart:
     def _start(self, workers: int, warm: str) -> None:
         blocked = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})  # this thread only
         try:
-            cluster = _local_cluster(workers, warm)
+            cluster = _local_cluster(workers, warm, self)
         except BaseException as exc:  # noqa: BLE001  handed to the waiting thread
             self.error = exc
             return
@@ -371,17 +372,19 @@ class _ClusterStart:
         return self.cluster
 
     def cancel(self) -> None:
-        if self.given_up:
-            return
-        self.given_up = True
+        with self.lock:
+            if self.given_up:
+                return
+            self.given_up = True
         if self.thread.is_alive():
             logging.getLogger("distributed").setLevel(logging.CRITICAL)  # the abandoned start's complaints are no news
-            _kill_fork_server(refuse_new=True)
+            with self.lock:
+                _kill_fork_server(refuse_new=True)
         elif self.cluster is not None:
             _stop_cluster(self.cluster)
 
 
-def _local_cluster(workers: int, warm: str):
+def _local_cluster(workers: int, warm: str, start: _ClusterStart):
     """A LocalCluster whose worker processes fork from a server that imported quadctl and loaded the
     sweep's compiled steps once (quadctl.montecarlo.warm) and that runs with SIGINT blocked, as they
     do: a terminal's Ctrl-C (sent to the whole process group) reaches only this process, which stops
@@ -394,18 +397,21 @@ def _local_cluster(workers: int, warm: str):
 
     from quadctl.montecarlo.warm import ENVIRONMENT
 
-    vars(multiprocessing.forkserver._forkserver).pop("ensure_running", None)  # a refusal left by a stopped sweep
-    context = multiprocessing.get_context("forkserver")
-    context.set_forkserver_preload(["quadctl.montecarlo.warm"])
-    before = os.environ.get(ENVIRONMENT)
-    os.environ[ENVIRONMENT] = warm
-    try:
-        multiprocessing.forkserver.ensure_running()  # a no-op while a server of this process runs
-    finally:
-        if before is None:
-            del os.environ[ENVIRONMENT]
-        else:
-            os.environ[ENVIRONMENT] = before
+    with start.lock:
+        if start.given_up:
+            raise RuntimeError("the sweep was stopped before its cluster started")
+        vars(multiprocessing.forkserver._forkserver).pop("ensure_running", None)  # a refusal left by a stopped sweep
+        context = multiprocessing.get_context("forkserver")
+        context.set_forkserver_preload(["quadctl.montecarlo.warm"])
+        before = os.environ.get(ENVIRONMENT)
+        os.environ[ENVIRONMENT] = warm
+        try:
+            multiprocessing.forkserver.ensure_running()  # a no-op while a server of this process runs
+        finally:
+            if before is None:
+                del os.environ[ENVIRONMENT]
+            else:
+                os.environ[ENVIRONMENT] = before
     with dask.config.set({"distributed.worker.multiprocessing-method": "forkserver"}):
         # silence_logs: the workers' warnings (e.g. about flights cut off by a stop) are not the user's news
         return LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None, silence_logs=logging.ERROR)
