@@ -342,15 +342,20 @@ class _ClusterStart:
         self.lock = threading.Lock()  # giving up and starting the fork server exclude each other
         self.cluster = None
         self.error: BaseException | None = None
+        self.done = threading.Event()  # not thread.is_alive(): a join cut short by a signal marks a live thread dead (CPython < 3.13)
         self.thread = threading.Thread(target=self._start, args=(workers, warm), name="quadctl-cluster-start", daemon=True)
         self.thread.start()
 
     def _start(self, workers: int, warm: str) -> None:
+        from distributed.deploy.spec import SpecCluster
+
+        self.known = set(SpecCluster._instances)  # to tell the one this start makes
         blocked = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})  # this thread only
         try:
             cluster = _local_cluster(workers, warm, self)
         except BaseException as exc:  # noqa: BLE001  handed to the waiting thread
             self.error = exc
+            self.done.set()
             return
         finally:
             signal.pthread_sigmask(signal.SIG_SETMASK, blocked)
@@ -358,12 +363,13 @@ class _ClusterStart:
             _stop_cluster(cluster)
         else:
             self.cluster = cluster
+        self.done.set()
 
     def wait(self, stop: _Stop):
         try:
-            while self.thread.is_alive():
-                self.thread.join(POLL_S)
+            while not self.done.wait(POLL_S):
                 stop.check()
+            stop.check()
         except BaseException:
             self.cancel()
             raise
@@ -376,12 +382,27 @@ class _ClusterStart:
             if self.given_up:
                 return
             self.given_up = True
-        if self.thread.is_alive():
+        if not self.done.is_set():
             logging.getLogger("distributed").setLevel(logging.CRITICAL)  # the abandoned start's complaints are no news
             with self.lock:
                 _kill_fork_server(refuse_new=True)
+            import atexit
+
+            import distributed.deploy.spec  # noqa: F401  registers dask's exit handler (if the start had not yet)
+
+            atexit.register(self._forget_half_built)  # so this one runs before it
         elif self.cluster is not None:
             _stop_cluster(self.cluster)
+
+
+    def _forget_half_built(self) -> None:
+        """dask closes every cluster of the process at its exit, waiting seconds for the workers of
+        a half-built one (killed here): that one is left out (the cluster built by the abandoned
+        start registers itself later than the start is given up: this runs at the exit)."""
+        from distributed.deploy.spec import SpecCluster
+
+        for cluster in set(SpecCluster._instances) - getattr(self, "known", set()):
+            SpecCluster._instances.discard(cluster)
 
 
 def _local_cluster(workers: int, warm: str, start: _ClusterStart):
@@ -459,11 +480,25 @@ def _kill_fork_server(*, refuse_new: bool = False) -> None:
         return
     with contextlib.suppress(OSError):
         os.kill(pid, signal.SIGSTOP)  # it forks no more while its children are found and killed
+        _wait_stopped(pid)
     for child in [*_descendants(pid), pid]:
         with contextlib.suppress(OSError):
             os.kill(child, signal.SIGKILL)
     with contextlib.suppress(Exception):
         server._stop()  # closes its pipes and reaps it; ensure_running() then starts a new one
+
+
+def _wait_stopped(pid: int, seconds: float = 0.5) -> None:
+    """Until ``pid`` is stopped (a signal is delivered when the process next runs), at most ``seconds``."""
+    deadline = time.monotonic() + seconds
+    while time.monotonic() < deadline:
+        try:
+            with open(f"/proc/{pid}/stat") as f:
+                if f.read().rsplit(")", 1)[1].split()[0] in ("T", "t", "Z", "X"):
+                    return
+        except (OSError, IndexError):
+            return
+        time.sleep(0.002)
 
 
 def _descendants(pid: int) -> list[int]:
