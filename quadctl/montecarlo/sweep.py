@@ -292,10 +292,14 @@ def _run_dask(todo: list[Key], job: SweepJob, *, remote, starting: _ClusterStart
                 record(table)
                 fut.release()
             stop.check()
-    finally:
-        _shut_down(client, list(running), ours=remote is None)
+    except BaseException:
+        _shut_down(client, list(running), ours=remote is None, hurry=True)
         if starting is not None:
-            starting.cancel()
+            starting.cancel(hurry=True)
+        raise
+    _shut_down(client, [], ours=remote is None, hurry=False)
+    if starting is not None:
+        starting.cancel()
 
 
 class _BatchSizer:
@@ -377,7 +381,7 @@ class _ClusterStart:
             raise self.error
         return self.cluster
 
-    def cancel(self) -> None:
+    def cancel(self, *, hurry: bool = False) -> None:
         with self.lock:
             if self.given_up:
                 return
@@ -392,7 +396,7 @@ class _ClusterStart:
 
             atexit.register(self._forget_half_built)  # so this one runs before it
         elif self.cluster is not None:
-            _stop_cluster(self.cluster)
+            _stop_cluster(self.cluster, hurry=hurry)
 
 
     def _forget_half_built(self) -> None:
@@ -438,28 +442,41 @@ def _local_cluster(workers: int, warm: str, start: _ClusterStart):
         return LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None, silence_logs=logging.ERROR)
 
 
-def _shut_down(client, running: list, *, ours: bool) -> None:
+def _shut_down(client, running: list, *, ours: bool, hurry: bool) -> None:
     """Stop our flights: on a cluster of others' cancel them (the client is closed by the caller);
-    of ours close the client (the cluster is stopped whole by its _ClusterStart)."""
+    of ours close the client (in a ``hurry``: in the background; the cluster is stopped whole by
+    its _ClusterStart)."""
     try:
         if running and not ours:
             client.cancel(running)
-        if ours:
+        if ours and hurry:
+            threading.Thread(target=client.close, kwargs={"timeout": 2}, name="quadctl-client-close", daemon=True).start()
+        elif ours:
             client.close(timeout=2)
     except Exception:  # noqa: BLE001  a lost scheduler: nothing left to tell
         pass
 
 
-def _stop_cluster(cluster) -> None:
+def _stop_cluster(cluster, *, hurry: bool = False) -> None:
     """Kill the worker processes and their fork server (the flights in progress are not wanted, the
-    results are in), then close the cluster."""
+    results are in), then close the cluster; ``hurry`` (a stop by a signal): closed in the
+    background, not waited for, and left out of dask's exit handler (its workers are dead already)."""
     from distributed.core import Status
+    from distributed.deploy.spec import SpecCluster
 
     for nanny in list(cluster.workers.values()):
         nanny.status = Status.closing_gracefully  # a worker that exits now is not restarted: its nanny closes
     _kill_fork_server()
-    with contextlib.suppress(Exception):
-        cluster.close(timeout=2)
+
+    def close() -> None:
+        with contextlib.suppress(Exception):
+            cluster.close(timeout=2)
+
+    if hurry:
+        SpecCluster._instances.discard(cluster)
+        threading.Thread(target=close, name="quadctl-cluster-close", daemon=True).start()
+    else:
+        close()
 
 
 def _refuse_fork_server() -> None:
