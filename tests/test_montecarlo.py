@@ -18,7 +18,6 @@ import pandas as pd
 import pytest
 
 import quadctl.montecarlo as mc
-import quadctl.montecarlo.sweep
 import quadctl.montecarlo.table
 from quadctl.cli import main
 from quadctl.controllers import controller_names
@@ -49,6 +48,17 @@ MIXED = Perturbations(
     sensor_noise=SensorNoise(position=1e-3, attitude=1e-3, velocity=1e-3, rate=1e-3),
 )
 DETERMINISTIC = [c for c in COLUMNS if c not in NONDETERMINISTIC_COLUMNS]
+
+@pytest.fixture(autouse=True)
+def notices_to_the_current_stderr(monkeypatch):
+    """quadctl.cli's notice handler keeps the stderr of the first main() of the process; under
+    pytest's capture that stream is closed by a later test: point it at this test's stderr."""
+    import logging
+
+    for handler in logging.getLogger("quadctl").handlers:
+        if getattr(handler, "quadctl_cli", False):
+            monkeypatch.setattr(handler, "stream", sys.stderr)
+
 
 
 @pytest.fixture(scope="module")
@@ -167,31 +177,38 @@ def test_sample_replays_by_id(serial_table):
     same(alone, serial_table[(serial_table.controller == row.controller) & (serial_table.sample_id == row.sample_id)].reset_index(drop=True))
 
 
+def rows_on_disk(out_dir) -> int:
+    return sum(len(pd.read_parquet(f)) for f in (out_dir / "parts").glob("*.parquet"))
+
+
+def count_flights(monkeypatch) -> list:
+    """Record (controller, sample id) of every flight flown in this process from now on."""
+    real_row, flown = mc.table.flight_row, []
+
+    def counting(controller, scenario, p, seed, sample_id, options):
+        flown.append((controller, sample_id))
+        return real_row(controller, scenario, p, seed, sample_id, options)
+
+    monkeypatch.setattr(mc.table, "flight_row", counting)
+    return flown
+
+
 def test_serial_and_dask_give_identical_tables(serial_table, tmp_path, monkeypatch):
-    df = run_montecarlo(CONTROLLERS, "1", RUNS, SEED, MIXED, scheduler="local", n_workers=2, out_dir=tmp_path, progress=False)
+    # the first half on a 2-worker LocalCluster, then the rest in this process: only the new pairs are flown
+    first = run_montecarlo(CONTROLLERS, "1", RUNS // 2, SEED, MIXED, scheduler="local", n_workers=2, out_dir=tmp_path, progress=False)
+    same(first, serial_table[serial_table.sample_id < RUNS // 2].reset_index(drop=True))
+    flown = count_flights(monkeypatch)
+    df = run_montecarlo(CONTROLLERS, "1", RUNS, SEED, MIXED, scheduler="serial", out_dir=tmp_path, progress=False)
+    assert sorted(flown) == sorted((c, i) for c in CONTROLLERS for i in range(RUNS // 2, RUNS))
     same(df, serial_table)
     same(pd.read_parquet(tmp_path / "results.parquet"), serial_table)
-    parts = sorted((tmp_path / "parts").glob("*.parquet"))
-    assert len(parts) == len(serial_table)
-    # flights lost (parts deleted, as a sweep killed before writing them): a rerun flies only those
-    for f in parts[1::4]:
-        f.unlink()
-    (tmp_path / "results.parquet").unlink()
-    flown = []
-    real_row = mc.sweep.flight_row
-
-    def counting(*args):
-        flown.append(args[0:5:4])
-        return real_row(*args)
-
-    monkeypatch.setattr(mc.sweep, "flight_row", counting)
-    again = run_montecarlo(CONTROLLERS, "1", RUNS, SEED, MIXED, scheduler="serial", out_dir=tmp_path, progress=False)
-    assert len(flown) == len(parts[1::4])
-    same(again, serial_table)
+    assert len(list((tmp_path / "parts").glob("*.parquet"))) == 1 and rows_on_disk(tmp_path) == len(serial_table)  # compacted
+    # all on the cluster at once: the same table, bitwise
+    same(run_montecarlo(CONTROLLERS, "1", RUNS, SEED, MIXED, scheduler="local", n_workers=2, progress=False), serial_table)
 
 
 def test_resume_after_an_interruption_gives_the_uninterrupted_table(serial_table, tmp_path, monkeypatch):
-    real_row = mc.sweep.flight_row
+    real_row = mc.table.flight_row
     flown = []
 
     def interrupted(controller, scenario, p, seed, sample_id, options):
@@ -200,45 +217,47 @@ def test_resume_after_an_interruption_gives_the_uninterrupted_table(serial_table
         flown.append((controller, sample_id))
         return real_row(controller, scenario, p, seed, sample_id, options)
 
-    monkeypatch.setattr(mc.sweep, "flight_row", interrupted)
+    monkeypatch.setattr(mc.table, "flight_row", interrupted)
     with pytest.raises(KeyboardInterrupt):
         run_montecarlo(CONTROLLERS, "1", RUNS, SEED, MIXED, scheduler="serial", out_dir=tmp_path, progress=False)
-    assert len(list((tmp_path / "parts").glob("*.parquet"))) == 5  # what finished is kept
+    assert rows_on_disk(tmp_path) == 5  # every finished flight is kept
     assert not (tmp_path / "results.parquet").exists()
-    (tmp_path / "parts" / "junk-000099.parquet").write_bytes(b"not parquet")  # a damaged part is flown again
-    (tmp_path / "parts" / "x-000001.parquet.tmp").write_bytes(b"half")  # a write cut short is dropped
+    (tmp_path / "parts" / "0123456789ab-000099.parquet").write_bytes(b"not parquet")  # a damaged part of ours: flown again
+    (tmp_path / "parts" / ".0123456789ab-000001.parquet.0badcafe.tmp").write_bytes(b"half")  # a write cut short is dropped
+    (tmp_path / "parts" / "notes.txt").write_text("mine")  # not the sweep's: left alone
 
     def counting(controller, scenario, p, seed, sample_id, options):
         flown.append((controller, sample_id))
         return real_row(controller, scenario, p, seed, sample_id, options)
 
-    monkeypatch.setattr(mc.sweep, "flight_row", counting)
+    monkeypatch.setattr(mc.table, "flight_row", counting)
     df = run_montecarlo(CONTROLLERS, "1", RUNS, SEED, MIXED, scheduler="serial", out_dir=tmp_path, progress=False)
     assert len(flown) == len(serial_table)  # each flight flown once over both calls
     same(df, serial_table)
     same(pd.read_parquet(tmp_path / "results.parquet"), serial_table)
     csv = pd.read_csv(tmp_path / "results.csv", keep_default_na=False, na_values=[""])
     np.testing.assert_array_equal(csv.esi_x.to_numpy(), serial_table.esi_x.to_numpy())
+    assert (tmp_path / "parts" / "notes.txt").read_text() == "mine" and not list((tmp_path / "parts").glob(".*.tmp"))
 
     # other settings in the same directory are refused; resume=False starts over
     with pytest.raises(ConfigError, match="seed"):
         run_montecarlo(CONTROLLERS, "1", RUNS, SEED + 1, MIXED, scheduler="serial", out_dir=tmp_path, progress=False)
     flown.clear()
     run_montecarlo(CONTROLLERS[0], "1", 2, SEED + 1, MIXED, scheduler="serial", out_dir=tmp_path, progress=False, resume=False)
-    assert len(flown) == 2 and len(list((tmp_path / "parts").glob("*.parquet"))) == 2
-    assert not list((tmp_path / "parts").glob("*.tmp"))
+    assert len(flown) == 2 and rows_on_disk(tmp_path) == 2
+    assert (tmp_path / "parts" / "notes.txt").read_text() == "mine"
     # fly options at fly()'s defaults are the same settings: resumed, nothing flown again
     flown.clear()
     run_montecarlo(CONTROLLERS[0], "1", 2, SEED + 1, MIXED, scheduler="serial", out_dir=tmp_path, progress=False, plant="mujoco", start="origin")
     assert flown == []
     # a retuned controller cannot resume onto flights of its old gains; another controller may join
-    import quadctl.montecarlo.sweep as sweep
+    import quadctl.montecarlo.fingerprint as fingerprint
 
-    real = sweep.gains_fingerprint
-    monkeypatch.setattr(sweep, "gains_fingerprint", lambda c: "retuned" if c == CONTROLLERS[0] else real(c))
+    real = fingerprint.controller_record
+    monkeypatch.setattr(fingerprint, "controller_record", lambda c, o: "retuned" if c == CONTROLLERS[0] else real(c, o))
     with pytest.raises(ConfigError, match=rf"flights of {CONTROLLERS[0]} flown with other gains"):
         run_montecarlo(CONTROLLERS[0], "1", 2, SEED + 1, MIXED, scheduler="serial", out_dir=tmp_path, progress=False)
-    monkeypatch.setattr(sweep, "gains_fingerprint", real)
+    monkeypatch.setattr(fingerprint, "controller_record", real)
     run_montecarlo(CONTROLLERS, "1", 2, SEED + 1, MIXED, scheduler="serial", out_dir=tmp_path, progress=False)
     assert len(flown) == 2 and {f[0] for f in flown} == {CONTROLLERS[1]}
 
@@ -343,6 +362,7 @@ def test_quadctl_fly_sample_prints_the_row_of_the_sweep(serial_table, capsys):
         (["montecarlo", "--sensor-noise", "rate=-1"], "sensor_noise.rate must be >= 0 and finite, got -1.0"),
         (["montecarlo", "--scheduler", "everywhere"], "scheduler must be \"local\", \"serial\" or an address"),
         (["montecarlo", "--workers", "0"], "n_workers must be an integer >= 1, got 0"),
+        (["montecarlo", "--workers", "100000"], "n_workers must be <= "),
         (["fly", "--sample", "-1"], "--sample must be an integer >= 0, got -1"),
         (["fly", "--start-offset", "0.1"], "--start-offset draws a Monte Carlo sample: it needs --sample ID"),
     ],
@@ -354,7 +374,7 @@ def test_command_line_errors_print_one_line_and_exit_2(args, fragment, capsys):
 
 
 def test_ctrl_c_keeps_finished_flights_and_exits_non_zero(tmp_path, monkeypatch, capsys):
-    real_row, flown = mc.sweep.flight_row, []
+    real_row, flown = mc.table.flight_row, []
 
     def interrupted(*args):
         if len(flown) == 3:
@@ -362,12 +382,12 @@ def test_ctrl_c_keeps_finished_flights_and_exits_non_zero(tmp_path, monkeypatch,
         flown.append(args)
         return real_row(*args)
 
-    monkeypatch.setattr(mc.sweep, "flight_row", interrupted)
+    monkeypatch.setattr(mc.table, "flight_row", interrupted)
     args = ["montecarlo", "--controllers", "pid", "--runs", "6", "--scheduler", "serial", "--out", str(tmp_path), "--no-progress"]
     assert main(args) == 130
     err = [line for line in capsys.readouterr().err.strip().splitlines() if not line.startswith("quadctl: compiling")]  # notices aside
     assert err == [f"quadctl: interrupted; 3 finished flight(s) kept in {tmp_path}, run the same command again to resume"]
-    assert len(list((tmp_path / "parts").glob("*.parquet"))) == 3
+    assert rows_on_disk(tmp_path) == 3
 
 
 def test_fly_does_not_import_dask_or_pandas():
@@ -375,3 +395,18 @@ def test_fly_does_not_import_dask_or_pandas():
             "print(sorted(m for m in ('dask', 'distributed', 'pandas', 'pyarrow', 'tqdm') if m in sys.modules))")  # fmt: skip
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, timeout=120).stdout
     assert out.strip().splitlines()[-1] == "[]"
+
+
+def test_measure_sweep_throughput_runs_the_limit_and_the_sweep_in_one_run(tmp_path):
+    short = tmp_path / "short.toml"
+    short.write_text('name = "short"\ndescription = "a 1 s hold"\nduration = 1.0\ntransient = 0.5\n'
+                     "[[trajectory.x]]\nconstant = 1.0\n[[trajectory.y]]\nconstant = 1.0\n[[trajectory.z]]\nconstant = 1.0\n")  # fmt: skip
+    r = mc.measure_sweep_throughput(6, scenario=str(short), controller="pid", workers=1, small=2, limit_flights=2)
+    assert r["steps_per_flight"] == 112  # ceil(1 s / 0.009 s)
+    assert r["flights_per_s"] == pytest.approx(6 / r["sweep_s"]) and r["ratio"] == pytest.approx(r["flights_per_s"] / r["limit_flights_per_s"])
+    assert r["limit_flights_per_s"] == pytest.approx(sum(r["limit_before_after"]) / 2) and min(r["limit_before_after"]) > 0
+    per_flight = (r["sweep_s"] - r["small_sweep_s"]) / 4
+    assert r["fixed_cost_s"] == pytest.approx(r["small_sweep_s"] - 2 * per_flight)
+    assert len(r["load_average_before"]) == 3
+    with pytest.raises(ConfigError, match="workers"):
+        mc.measure_sweep_throughput(6, workers=10_000)

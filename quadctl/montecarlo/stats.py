@@ -66,9 +66,9 @@ def _interval(x: np.ndarray, ci: str, confidence: float, n_boot: int, boot_seed:
         return math.nan, math.nan
     mean = float(x.mean())
     if ci == "t":
-        from scipy.stats import t  # scipy comes with dm-control, a dependency
+        from scipy.special import stdtrit  # the Student t quantile scipy.stats.t.ppf calls; a fraction of its import
 
-        half = float(t.ppf(0.5 + confidence / 2.0, n - 1)) * float(x.std(ddof=1)) / math.sqrt(n)
+        half = float(stdtrit(n - 1, 0.5 + confidence / 2.0)) * float(x.std(ddof=1)) / math.sqrt(n)
         return mean - half, mean + half
     rng = np.random.default_rng(boot_seed)
     means = np.empty(n_boot)
@@ -166,6 +166,8 @@ def plot_montecarlo(df, out_dir: str | Path, *, metrics: Sequence[str] = METRIC_
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    from quadctl.montecarlo.store import atomic_write
+
     require(kind in ("box", "violin"), "kind", '"box" or "violin"', kind)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -200,7 +202,7 @@ def plot_montecarlo(df, out_dir: str | Path, *, metrics: Sequence[str] = METRIC_
         draw(ax, metric, labels)
         fig.tight_layout()
         path = out / f"{prefix}_{metric}.png"
-        fig.savefig(path, dpi=120)
+        atomic_write(path, lambda tmp: fig.savefig(tmp, dpi=120, format="png"))
         plt.close(fig)
         paths.append(path)
     ncol = 4
@@ -217,7 +219,7 @@ def plot_montecarlo(df, out_dir: str | Path, *, metrics: Sequence[str] = METRIC_
     fig.suptitle(f"Monte Carlo, scenario {scenarios}: {n} samples per controller, ok flights shown (failed: {failed})\n{marks}")
     fig.tight_layout()
     path = out / f"{prefix}_overview.png"
-    fig.savefig(path, dpi=110)
+    atomic_write(path, lambda tmp: fig.savefig(tmp, dpi=110, format="png"))
     plt.close(fig)
     paths.append(path)
     return paths

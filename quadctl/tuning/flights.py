@@ -29,14 +29,13 @@ class FlightPool:
     def __enter__(self) -> FlightPool:
         if self.scheduler == "serial":
             return self
-        from dask.distributed import Client, LocalCluster
+        from dask.distributed import Client
 
-        from quadctl.montecarlo.sweep import _workers_ignore_ctrl_c, usable_cores
+        from quadctl.montecarlo.sweep import local_cluster
 
         if self.scheduler == "local":
-            with _workers_ignore_ctrl_c():
-                self.cluster = LocalCluster(n_workers=self.n_workers or usable_cores(), threads_per_worker=1, processes=True,
-                                            dashboard_address=":0", silence_logs=logging.ERROR)  # fmt: skip
+            self._cluster_context = local_cluster(self.n_workers)
+            self.cluster = self._cluster_context.__enter__()
             self.client = Client(self.cluster)
         else:
             self.client = Client(self.scheduler)
@@ -46,7 +45,7 @@ class FlightPool:
         if self.client is not None:
             self.client.close()
         if self.cluster is not None:
-            self.cluster.close()
+            self._cluster_context.__exit__(*exc)
         self.client = self.cluster = None
 
     @property
