@@ -19,7 +19,7 @@ Rows (scenario 2, 7,778 control steps, each registered controller on each plant 
   clock and the child's CPU time, and the heavy modules that process imported (scipy among them).
 * **memory**: the peak bytes per control step of a scenario-2 flight (tracemalloc) beside
   :func:`quadctl.flight.record.flight_bytes`, for the default record and for a thinned one.
-* **sweep**: flights per second of a Monte Carlo sweep against the physics limit (:func:`sweep_row`).
+* **sweep**: flights per second of a Monte Carlo sweep against the physics limit (:func:`sweep_rows`, MuJoCo and eq. (6)).
 """
 
 from __future__ import annotations
@@ -260,16 +260,31 @@ def memory_per_step() -> dict[str, float]:
     return out
 
 
-def sweep_row() -> dict[str, object] | None:
-    """MERGE: the sweep's flights/s against the physics limit, from the Monte Carlo engineer's
-    ``quadctl.montecarlo.throughput.measure_sweep_throughput`` (issue 17, deliverable 2); None while
-    that module is not in this checkout (the row then says so). The merger wires its arguments and
-    the keys it returns into :func:`format_extra`."""
-    try:
-        from quadctl.montecarlo.throughput import measure_sweep_throughput  # type: ignore[import-not-found]
-    except ImportError:
-        return None
-    return dict(measure_sweep_throughput())
+#: Issue 17's sweep targets: flights/s of the whole command against the physics limit measured in the
+#: same run (MuJoCo), and flights/s outright (eq. (6), whose physics costs next to nothing).
+SWEEP_TARGET_RATIO = 0.75
+SWEEP_TARGET_EQ6_FLIGHTS_PER_S = 150.0
+
+
+def sweep_rows(flights: int = 1000) -> list[dict[str, object]]:
+    """A Monte Carlo sweep of ``flights`` flights of scenario 2 on the MuJoCo and on the eq. (6) plant,
+    each beside the physics limit measured in the same run
+    (:func:`quadctl.montecarlo.throughput.measure_sweep_throughput`)."""
+    from quadctl.montecarlo.throughput import measure_sweep_throughput
+
+    return [dict(measure_sweep_throughput(flights, plant=plant)) for plant in ("mujoco", "analytic")]
+
+
+def _sweep_line(r: dict) -> str:
+    if r["plant"] == "analytic":
+        target, met = f">= {SWEEP_TARGET_EQ6_FLIGHTS_PER_S:g} flights/s", r["flights_per_s"] >= SWEEP_TARGET_EQ6_FLIGHTS_PER_S
+    else:
+        target, met = f">= {SWEEP_TARGET_RATIO:.0%} of the limit", r["ratio"] >= SWEEP_TARGET_RATIO
+    return (f"sweep {r['plant']}: {r['flights']} flights of scenario {r['scenario']} ({r['controller']}, {r['workers']} workers) in "
+            f"{r['sweep_s']:.1f} s = {r['flights_per_s']:.1f} flights/s (per flight alone {r['marginal_flights_per_s']:.1f}); "
+            f"physics limit {r['limit_flights_per_s']:.1f} flights/s, ratio {r['ratio']:.2f} (per flight {r['marginal_ratio']:.2f}); "
+            f"fixed cost {r['fixed_cost_s']:.2f} s; target {target}: {'met' if met else 'NO'}; "
+            f"load average {r['load_average_before'][0]:.1f} -> {r['load_average_after'][0]:.1f}")  # fmt: skip
 
 
 def parallel_efficiency(jobs: int = 40, processes: int | None = None, repeats: int = 5) -> dict[str, float]:
@@ -360,19 +375,18 @@ def format_extra(extra: dict[str, object]) -> str:
     if "memory" in extra:
         m = extra["memory"]
         lines.append(f"memory: {m['default_peak_bytes_per_step']:.0f} B/step peak for the default record (fly's estimate {m['default_estimate_bytes_per_step']:.0f}), {m['every_10th_no_signals_peak_bytes_per_step']:.0f} B/step every 10th step without signals (estimate {m['every_10th_no_signals_estimate_bytes_per_step']:.0f})")
-    if "sweep" in extra:
-        sweep = extra["sweep"]
-        lines.append("sweep: not measured (quadctl.montecarlo.throughput is not in this checkout)" if sweep is None else "sweep: " + ", ".join(f"{k} {v}" for k, v in sweep.items()))
+    for r in extra.get("sweep", []):
+        lines.append(_sweep_line(r))
     return "\n".join(lines)
 
 
-def bench_main(*, as_json: bool, repeats: int, parallel: bool, cold: bool, memory: bool = True, sweep: bool = True) -> str:
+def bench_main(*, as_json: bool, repeats: int, parallel: bool, cold: bool, memory: bool = True, sweep_flights: int = 1000) -> str:
     bare, rows = run_bench(repeats=repeats)
     extra: dict[str, object] = {}
     if memory:
         extra["memory"] = memory_per_step()
-    if sweep:
-        extra["sweep"] = sweep_row()
+    if sweep_flights:
+        extra["sweep"] = sweep_rows(sweep_flights)
     if parallel:
         extra["parallel"] = parallel_efficiency()
     if cold:

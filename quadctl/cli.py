@@ -91,6 +91,7 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--repeats", type=int, default=5)
     bench.add_argument("--no-parallel", action="store_true", help="skip the parallel-efficiency measurement")
     bench.add_argument("--no-cold-start", action="store_true", help="skip the cold-start measurement")
+    bench.add_argument("--sweep-flights", type=int, default=1000, help="flights of each Monte Carlo sweep row (MuJoCo, eq. (6)); 0 skips them (default 1000)")
     _add_view_parser(sub)
     from quadctl.tuning.cli import register as register_tuning
 
@@ -519,7 +520,8 @@ def cmd_bench(args: argparse.Namespace) -> int:
     from quadctl.errors import require
 
     require(1 <= args.repeats <= 100, "--repeats", "in [1, 100]", args.repeats)
-    print(bench_main(as_json=args.json, repeats=args.repeats, parallel=not args.no_parallel, cold=not args.no_cold_start))
+    require(args.sweep_flights == 0 or 2 <= args.sweep_flights <= 100_000, "--sweep-flights", "0 (skip) or in [2, 100000]", args.sweep_flights)
+    print(bench_main(as_json=args.json, repeats=args.repeats, parallel=not args.no_parallel, cold=not args.no_cold_start, sweep_flights=args.sweep_flights))
     return 0
 
 
