@@ -35,7 +35,7 @@ from dataclasses import asdict, dataclass
 
 import mujoco
 import numpy as np
-from numba import njit
+from quadctl.njit import njit
 
 from quadctl.controllers import CompiledController, controller_names
 from quadctl.model import build_model

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import math
 
-from numba import njit
+from quadctl.njit import njit
 
 Vec3 = tuple[float, float, float]
 Quat = tuple[float, float, float, float]

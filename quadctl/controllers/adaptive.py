@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from numba import njit
+from quadctl.njit import njit
 
 
 @njit(cache=True)

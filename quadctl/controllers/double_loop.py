@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 from typing import Any, ClassVar, NamedTuple
 
 import numpy as np
-from numba import njit
+from quadctl.njit import njit
 
 from quadctl.controllers.base import CompiledController
 from quadctl.controllers.filters import CommandFilterGains, command_filter_advance, command_filter_coefficients, command_filter_output

@@ -18,7 +18,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
+from quadctl.njit import njit
 
 from quadctl.errors import require_positive
 

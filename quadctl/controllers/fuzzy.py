@@ -21,7 +21,7 @@ from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
+from quadctl.njit import njit
 
 from quadctl.errors import ConfigError, require
 

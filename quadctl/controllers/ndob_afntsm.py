@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from numba import njit
+from quadctl.njit import njit
 
 from quadctl.controllers.adaptive import dead_zone_adapt
 from quadctl.controllers.base import register

@@ -23,7 +23,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from numba import njit
+from quadctl.njit import njit
 
 from quadctl.controllers.base import register
 from quadctl.controllers.double_loop import LOOP, DoubleLoopController, LoopSettings, loop_advance, loop_attitude_command, loop_torques, memory_layout, params_layout

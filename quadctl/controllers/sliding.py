@@ -16,7 +16,7 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-from numba import njit
+from quadctl.njit import njit
 
 from quadctl.controllers.double_loop import LOOP, DoubleLoopController, LoopSettings, loop_advance, loop_attitude_command, loop_torques, memory_layout, params_layout
 from quadctl.controllers.functions import Switching, switching

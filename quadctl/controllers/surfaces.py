@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from numba import njit
+from quadctl.njit import njit
 
 from quadctl.controllers.functions import sig
 

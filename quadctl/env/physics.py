@@ -31,7 +31,7 @@ import warnings
 
 import mujoco
 import numpy as np
-from numba import njit
+from quadctl.njit import njit
 
 from quadctl.errors import ConfigError, SimulationError, UnknownNameError
 from quadctl.frames import euler_to_quat, quat_to_euler

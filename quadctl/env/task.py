@@ -51,7 +51,7 @@ import numpy as np
 from dm_control.rl import control
 from dm_control.utils import rewards
 from dm_env import specs
-from numba import njit
+from quadctl.njit import njit
 
 from quadctl.errors import ConfigError, UnknownNameError, require
 from quadctl.env.physics import QuadrotorPhysics

@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 from typing import Any
 
-from numba import njit
+from quadctl.njit import njit
 
 from quadctl.errors import CommandError, SimulationError
 from quadctl.layout import index_layout

@@ -11,7 +11,7 @@ import math
 from collections.abc import Callable, Sequence
 
 import numpy as np
-from numba import njit
+from quadctl.njit import njit
 
 from quadctl.frames import (
     Quat,

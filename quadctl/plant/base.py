@@ -8,7 +8,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from numba import njit
+from quadctl.njit import njit
 
 from quadctl.errors import CommandError, ConfigError
 from quadctl.kernels import DeclaresKernels

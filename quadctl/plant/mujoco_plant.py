@@ -19,7 +19,7 @@ from collections import OrderedDict
 
 import mujoco
 import numpy as np
-from numba import njit
+from quadctl.njit import njit
 
 from quadctl.errors import ConfigError, SimulationError, UnknownNameError
 from quadctl.frames import Quat, Vec3, euler_rates_from_body_rates, euler_to_quat, quat_to_euler, quat_rotate

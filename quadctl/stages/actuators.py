@@ -12,7 +12,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
+from quadctl.njit import njit
 
 from quadctl.errors import ConfigError, UnknownNameError, require
 from quadctl.stages.base import ActuatorStage, FlightContext

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from numba import njit
+from quadctl.njit import njit
 
 from quadctl.errors import require
 from quadctl.stages.base import EnvironmentStage, FlightContext

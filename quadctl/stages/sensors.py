@@ -18,7 +18,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
-from numba import njit
+from quadctl.njit import njit
 
 from quadctl.errors import UnknownNameError, require
 from quadctl.stages.base import FlightContext, SensorStage

@@ -61,7 +61,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.linalg
-from numba import njit
+from quadctl.njit import njit
 
 from quadctl.errors import require
 from quadctl.wind.models import FOOT, KNOT, describe, real, times, uniform_step
