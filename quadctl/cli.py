@@ -159,6 +159,7 @@ def list_entries() -> dict:
     from quadctl.scenarios import SCENARIOS
     from quadctl.stages import STAGES
     from quadctl.vehicles import VEHICLES
+    from quadctl.vehicles import scaling  # noqa: F401  (the scenarios scaled to each vehicle)
 
     controllers = {name: entry.summary for name, entry in CONTROLLERS.items()}
     vehicles = {name: v.summary for name, v in VEHICLES.items()}

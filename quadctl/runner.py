@@ -25,6 +25,7 @@ from quadctl.params import PAPER_VEHICLE, VehicleParams
 from quadctl.plant import make_plant
 from quadctl.result import FlightResult
 from quadctl.scenarios import Scenario, get_scenario
+from quadctl.vehicles import scaling as _scaled_scenarios  # noqa: F401  (registers crazyflie-1, crazyflie-2, ...)
 from quadctl.stages.base import KINDS, FlightContext, Stage
 from quadctl.stages.sensors import SensorNoise
 from quadctl.state import Reference

@@ -18,7 +18,8 @@ from typing import Any
 
 from quadctl.errors import require
 from quadctl.montecarlo.sampling import Perturbations
-from quadctl.scenarios import Piece, PiecewiseSignal, Scenario, Sinusoid, cosine, get_scenario
+from quadctl.scenarios import Scenario, get_scenario
+from quadctl.scenarios.tuning import tuning_scenario  # noqa: F401  (quadctl.tuning.conditions.tuning_scenario, as before)
 
 #: Monte Carlo draws of every training and held-out flight: the paper's 30 % inertia variation, 10 %
 #: mass, the disturbance scaled by U(0.5, 1.5) and shifted by U(0, 2 pi) s, the start moved by up to
@@ -33,35 +34,9 @@ HELDOUT_SEED = 20261218
 TRAINING_SCENARIOS = {"paper": "tuning", "crazyflie": "crazyflie-tuning"}
 
 
-def tuning_scenario() -> Scenario:
-    """Hold (1.5, -1, 1.5) m to 4 s; a figure-of-eight to 20 s; a step to (0, 0.5, 2.5) m held to 30 s.
+# "tuning" (quadctl/scenarios/tuning.py) and "crazyflie-tuning" (it scaled: quadctl.vehicles.scaling) are
+# registered scenarios.
 
-    psi_d = -20 deg. Disturbances: sinusoids of other amplitudes, frequencies and phases than eqs. (78)/(79)
-    to 12 s, then biases with ripple (the constant pieces test integral action / robustness). The
-    scenario of experiments/tune_baselines.py (docs/baselines.md), moved here.
-    """
-    x = PiecewiseSignal((Piece(0.0, 1.5), Piece(4.0, 1.5, (Sinusoid(1.0, 0.8, -3.2),)), Piece(20.0, 0.0)))
-    y = PiecewiseSignal((Piece(0.0, -1.0), Piece(4.0, -1.0, (Sinusoid(0.6, 1.6, -6.4),)), Piece(20.0, 0.5)))
-    z = PiecewiseSignal((Piece(0.0, 1.5), Piece(4.0, 1.5, (Sinusoid(0.4, 0.5, -2.0),)), Piece(20.0, 2.5)))
-    disturbance = (
-        PiecewiseSignal((Piece(0.0, 0.0, (Sinusoid(0.6, 0.9, 0.4),)), Piece(12.0, 0.6, (Sinusoid(0.2, 1.3),)))),
-        PiecewiseSignal((Piece(0.0, 0.0, (cosine(0.6, 0.6),)), Piece(12.0, -0.5, (Sinusoid(0.3, 0.7),)))),
-        PiecewiseSignal((Piece(0.0, 0.0, (Sinusoid(0.7, 1.2, 1.0),)), Piece(12.0, 0.6))),
-        PiecewiseSignal((Piece(0.0, 0.0, (Sinusoid(0.4, 0.8),)), Piece(12.0, 0.4))),
-        PiecewiseSignal((Piece(0.0, 0.0, (cosine(0.4, 0.6),)), Piece(12.0, -0.4))),
-        PiecewiseSignal((Piece(0.0, 0.0, (Sinusoid(0.4, 1.1),)), Piece(12.0, 0.3))),
-    )
-    return Scenario(
-        name="tuning",
-        description="Tuning: hold, figure-of-eight, step; own disturbances; 30 s (neither paper scenario)",
-        duration=30.0,
-        position=(x, y, z),
-        yaw=PiecewiseSignal.constant(math.radians(-20.0)),
-        disturbance=disturbance,
-    )
-
-
-# "tuning" and "crazyflie-tuning" (it scaled) are registered scenarios: quadctl.vehicles.scaling.
 
 
 @dataclasses.dataclass(frozen=True)

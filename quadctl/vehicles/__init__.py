@@ -91,6 +91,5 @@ register_vehicle(Vehicle(PAPER_VEHICLE, "Wei & Jiang (2023): 1.5 kg, J = (0.0211
 register_vehicle(Vehicle("crazyflie", "Bitcraze Crazyflie 2.x: 27 g, J = (16.6, 16.7, 29.3) 1e-6 kg m^2 (Förster 2015), X frame d = 46 mm",
                          {"body": "crazyflie.xml"}, ("crazyflie-1", "crazyflie-2"), GAINS_DIR / "crazyflie"))  # fmt: skip
 
-from quadctl.vehicles import scaling  # noqa: E402,F401  (registers the scaled scenarios)
 
 __all__ = ["VEHICLES", "Vehicle", "register_vehicle", "get_vehicle", "vehicle_names", "default_gain_overrides"]

@@ -10,6 +10,9 @@ The rule, for a vehicle of length scale L (the Crazyflie: L = 0.5, a lab arena):
   same fraction of the angular acceleration the torques of eq. (76) can give.
 
 Durations, stage times, the desired yaw and Remark 6's transient are the paper's.
+
+Imported by the layers that meet a scenario name and a vehicle (quadctl.runner, ``quadctl list``), not
+by quadctl.vehicles: the registry of vehicles stays below the model that reads their files.
 """
 
 from __future__ import annotations
@@ -17,6 +20,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 
+from quadctl.model import build_model
 from quadctl.scenarios import Piece, PiecewiseSignal, Scenario, Sinusoid, get_scenario, register_scenario
 
 #: name of the scaled scenario -> (the paper vehicle's scenario, vehicle, length scale L)
@@ -34,9 +38,7 @@ def scale_signal(signal: PiecewiseSignal, factor: float) -> PiecewiseSignal:
 @functools.lru_cache(maxsize=None)
 def angular_authority_ratio(vehicle: str) -> tuple[float, float, float]:
     """Per axis, (U_i,max / J_i) of ``vehicle``'s nominal model over the paper vehicle's."""
-    from quadctl.runner import nominal_params
-
-    ours, paper = nominal_params(vehicle), nominal_params("paper")
+    ours, paper = build_model("body", vehicle=vehicle)[1], build_model("body", vehicle="paper")[1]
     return tuple(
         (u / j) / (up / jp) for u, j, up, jp in zip(ours.limits.torque_max, ours.inertia, paper.limits.torque_max, paper.inertia)
     )  # fmt: skip
@@ -61,12 +63,5 @@ def _factory(name: str):
     return lambda: scaled_scenario(get_scenario(paper), name=name, vehicle=vehicle, length=length)
 
 
-def _tuning() -> Scenario:
-    from quadctl.tuning.conditions import tuning_scenario
-
-    return tuning_scenario()
-
-
-register_scenario("tuning", _tuning)  # the training scenario of quadctl tune (quadctl.tuning.conditions)
 for _name in SCALED:
     register_scenario(_name, _factory(_name))
