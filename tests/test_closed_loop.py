@@ -174,3 +174,70 @@ def test_every_controller_tracks_a_one_metre_step(controller, plant):
     check(f"step {controller}/{plant} overshoot", float(np.max(r.position[:, 0]) - 2.0), 0.10)
     check(f"step {controller}/{plant} cross-axis", float(np.max(np.abs(err[:, 1:]))), 0.02)
     assert np.all(np.abs(r.applied[:, 1:]) <= TAU_MAX + 1e-12) and np.all((r.applied[:, 0] >= 0) & (r.applied[:, 0] <= U1_MAX + 1e-12))
+
+
+# --- plants agree under the continuous compensator (issue 15, docs/paper-notes.md #8) ----------------
+# Flights cut after the saturations that used to branch (scenario 1: the jump of x'_d at 2 pi; scenario
+# 2: the x saturation ending at 10.13 s and the stage change at 40 s). At `fast` (controller and physics
+# at 0.0009 s) MuJoCo's xfrc path and the Newton-Euler rigid body fly the same ESI to 4 digits and eq. (6)
+# within 3 % (measured 1.8 %; its yaw kinematics differ: the replay test below); at `zoh` (0.009 s) the yaw loop's
+# 2-step limit cycle (paper-notes #15) makes every flight sensitive to 1e-5 of the disturbance (2.5 cm
+# on one plant alone), so the plants stay only within CROSS_ZOH of each other.
+CROSS_DURATION = {"1": 12.0, "2": 42.0}
+CROSS_FAST, CROSS_FAST_EQ6, CROSS_ZOH = 5e-4, 0.03, 0.25
+
+
+@functools.cache
+def _cross_esi(scenario: str, plant: str, dt: float) -> dict[str, float]:
+    r = fly("ndob-afntsm", scenario, plant=plant, physics_dt=dt, duration=CROSS_DURATION[scenario])
+    assert r.ok
+    return {s: r.metrics().esi[s] for s in "xyz"}
+
+
+@pytest.mark.parametrize("scenario", SCENARIO_NAMES)
+@pytest.mark.parametrize("dt", [0.0009, 0.009])
+def test_plants_fly_the_same_esi_under_the_continuous_compensator(scenario, dt):
+    ne = _cross_esi(scenario, "newton-euler", dt)
+    for plant, tol in (("mujoco", CROSS_FAST if dt < 0.005 else CROSS_ZOH), ("analytic", CROSS_FAST_EQ6 if dt < 0.005 else CROSS_ZOH)):
+        other = _cross_esi(scenario, plant, dt)
+        for s in "xyz":
+            check(f"s{scenario} dt={dt} ESI {s}: |{plant} / newton-euler - 1|", abs(other[s] / ne[s] - 1.0), tol)
+
+
+def test_open_loop_replay_eq6_against_the_rigid_body():
+    """The inputs and disturbances of a flight (scenario 2, 0.0009 s, from 10 s, the issue-15 state)
+    replayed open-loop for 0.3 s from the same state: MuJoCo's generalized path and the Newton-Euler body
+    agree to round-off; eq. (6) has the same roll/pitch rates within 1e-3 rad/s (measured 6e-4, 7e-4)
+    but integrates the yaw rate as if it were the body rate r, so its psi' misses the kinematic part
+    psi' - r/(c phi c theta) ~ sin(phi) theta' of the rigid body, whose change over the replay,
+    int (sin phi theta'' + cos phi phi' theta') dt, is 0.043 rad/s; that term explains the yaw gap to 2e-4."""
+    from quadctl.frames import body_rates_from_euler_rates
+    from quadctl.plant import make_plant
+    from quadctl.runner import nominal_params, vehicle_for_flight
+
+    dt = 0.0009
+    r = fly("ndob-afntsm", "2", physics_dt=dt, duration=10.5)
+    vehicle = vehicle_for_flight(nominal_params(), inertia_variation=0.3, mass_variation=0.0, seed=0)
+    k0, n = int(round(10.0 / dt)), int(round(0.3 / dt))
+    s = r.states[k0]
+    out = {}
+    for name in ("analytic", "newton-euler", "mujoco-generalized"):
+        plant = make_plant(name, params=vehicle, timestep=dt)
+        plant.reset(position=s[0:3], euler=s[3:6], velocity=s[6:9], body_rates=body_rates_from_euler_rates(s[3], s[4], *s[9:12]))
+        rates, angles = [], []
+        for k in range(k0, k0 + n):
+            d = r.disturbances[k]
+            plant.set_disturbance(tuple(d[0:3]), tuple(d[3:6]))
+            plant.apply_command(*r.applied[k])
+            plant.step()
+            rates.append(plant.euler_rates())
+            angles.append(plant.euler())
+        out[name] = (np.array(rates), np.array(angles))
+    (eq6, _), (body, body_angles) = out["analytic"], out["newton-euler"]
+    check("replay: |MuJoCo (generalized) - Newton-Euler| Euler rates", np.abs(out["mujoco-generalized"][0] - body).max(), 1e-10)
+    for i, axis in enumerate(("phi", "theta")):
+        check(f"replay: |eq. (6) - rigid body| {axis}'", np.abs(eq6[:, i] - body[:, i]).max(), 1e-3)
+    gap = body[:, 2] - eq6[:, 2]
+    kinematic = np.sin(body_angles[:, 0]) * body[:, 1] - math.sin(s[3]) * s[10]
+    assert np.abs(gap).max() > 0.02  # the yaw gap is real ...
+    check("replay: |psi' gap - kinematic term|", np.abs(gap - kinematic).max(), 2e-4)  # ... and it is this term

@@ -372,13 +372,13 @@ def test_proof_compensator_constant_delta_fixed_point():
     check("proof compensator |x*| / dr", abs(comp.value) / DELTA_R, 1.0 / math.sqrt(2.0 * C_BAR))
 
 
-@pytest.mark.parametrize("form", SaturationCompensator.FORMS)
+@pytest.mark.parametrize("form", ["printed", "proof"])
 def test_compensator_decays_then_freezes_when_delta_is_zero(form):
     """delta = 0: for |x| >= dr the numerator vanishes, x' = -c x + p sigma; with sigma = 0 that is
     x_k = x0 e^{-c k dt}, until |x| < dr, where the second case of eq. (15) freezes x exactly."""
     comp = SaturationCompensator(C_BAR, DELTA_R, form)
     comp.value = x0 = 0.8
-    k, frozen_at = 0, None
+    k, frozen_at = 0, None  # (the continuous form's gate slows this near delta_r: tested below)
     for _ in range(800):
         before = comp.value
         comp.advance(0.0, 0.0, DT)
@@ -538,3 +538,68 @@ def test_eq7_is_the_thrust_column_of_the_zyx_rotation(phi, theta, psi, u1):
     col = Rotation.from_euler("ZYX", [psi, theta, phi]).as_matrix()[:, 2] * u1 / MASS
     got = virtual_inputs_from_attitude(phi, theta, psi, u1, MASS, G)
     assert np.allclose(got, (col[0], col[1], col[2] - G), rtol=0.0, atol=1e-13)
+
+
+# --- the continuous form (docs/paper-notes.md #8) ----------------------------------------------------
+# The state of issue 15 where the printed form branches: scenario 2 at 0.0009 s, x leaving saturation at
+# 10.126 s with delta_hat_x = -0.226 and a ratio-term rate c + |p sigma|/|delta| + 1/2 = 3e5 1/s at
+# |delta| = 1.5e-5, i.e. |p sigma| = 4.5 (p = 1 on the position axes).
+ISSUE_DH, ISSUE_PS, ISSUE_DT, WIDTH = -0.226, 4.5, 0.0009, 0.1  # w = 0.05 of |U_x| <= 2
+
+
+def _step(form, dh, p_sigma, delta, dt=ISSUE_DT, width=WIDTH):
+    comp = SaturationCompensator(C_BAR, DELTA_R, form, width)
+    comp.value = dh
+    comp.advance(p_sigma, delta, dt)
+    return comp.value
+
+
+def test_continuous_compensator_is_continuous_in_delta_at_the_issue_state():
+    """delta = +-1e-6 moves one step by O(1e-6) from delta = 0: the slope there is
+    dt (1 + |p sigma| |delta_hat| / w^2) ~ 0.09 per unit delta. The printed form, from the same state,
+    jumps by ~0.2 between delta = 0 and delta = -1.5e-5 (the branch of issue 15)."""
+    at_zero = _step("continuous", ISSUE_DH, ISSUE_PS, 0.0)
+    for delta in (1e-6, -1e-6):
+        check(f"continuous step, delta = {delta:g} vs 0", abs(_step("continuous", ISSUE_DH, ISSUE_PS, delta) - at_zero), 1e-6)
+    for sign in (1.0, -1.0):
+        check(f"continuous, sigma sign {sign:g}", abs(_step("continuous", ISSUE_DH, sign * ISSUE_PS, 1e-6) - _step("continuous", ISSUE_DH, sign * ISSUE_PS, 0.0)), 1e-6)
+    jump = abs(_step("printed", ISSUE_DH, ISSUE_PS, -1.5e-5) - _step("printed", ISSUE_DH, ISSUE_PS, 0.0))
+    assert jump > 0.1, jump  # the test would see a discontinuity
+
+
+def test_continuous_compensator_is_continuous_in_delta_hat_at_the_freeze():
+    """delta = 0: frozen for |delta_hat| <= delta_r (eq. (15)'s second case, bit for bit), and just above
+    the step moves delta_hat by gate * O(dt) with gate = (|delta_hat| - delta_r)/w -> 0: no jump."""
+    for dh in (0.0, 0.5 * DELTA_R, -DELTA_R):
+        assert _step("continuous", dh, 0.7, 0.0) == dh
+    for eps in (1e-9, 1e-7):
+        dh = DELTA_R + eps
+        moved = abs(_step("continuous", dh, 0.7, 0.0) - dh)
+        check(f"continuous, delta_hat = delta_r + {eps:g}", moved, ISSUE_DT * (0.7 + C_BAR * dh) * eps / WIDTH * (1 + 1e-9))
+    assert _step("printed", DELTA_R + 1e-9, 0.7, 0.0) - (DELTA_R + 1e-9) > 6e-4  # the printed form jumps there: dt (p sigma - c delta_hat)
+
+
+def test_continuous_compensator_is_eq15_away_from_the_singular_point():
+    """Gate 1 (|delta| >= w or |delta_hat| >= delta_r + w): at delta = 0 the step equals the printed one
+    exactly; for |delta| = 100 w the decay rates differ by the factor w^2/(delta^2 + w^2), so the steps
+    agree to ~1e-4 relative; the step is the exact solution with decay g a and drive g b."""
+    for dh in (0.3, -0.226, DELTA_R + WIDTH):
+        assert _step("continuous", dh, -0.7, 0.0) == _step("printed", dh, -0.7, 0.0)
+    for delta in (10.0, -10.0):
+        a, b = _step("continuous", 0.3, -0.7, delta, dt=DT), _step("printed", 0.3, -0.7, delta, dt=DT)
+        check(f"continuous vs printed at delta = {delta:g}", abs(a - b) / abs(b), 2e-4)
+    dh, ps, delta = 0.03, 0.4, 0.02  # gate = 0.2 from delta, 0.29 from delta_hat
+    gate = max(abs(delta), abs(dh) - DELTA_R) / WIDTH
+    a = gate * (C_BAR + (abs(ps * delta) + 0.5 * delta**2) / (delta**2 + WIDTH**2))
+    expected = dh * math.exp(-a * DT) + gate * (ps + delta) / a * (1.0 - math.exp(-a * DT))
+    assert _step("continuous", dh, ps, delta, dt=DT) == pytest.approx(expected, rel=1e-14)
+
+
+def test_continuous_compensator_under_steady_saturation_is_the_printed_fixed_point():
+    """sigma = 0, constant |delta| >> w: delta_hat -> delta / (c + 1/2) as the printed form (within w^2/delta^2)."""
+    comp = SaturationCompensator(C_BAR, DELTA_R, "continuous", WIDTH)
+    for _ in range(3000):
+        comp.advance(0.0, -3.0, DT)
+    exact = -3.0 / (C_BAR + 0.5 * 9.0 / (9.0 + WIDTH**2))
+    assert comp.value == pytest.approx(exact, rel=1e-10)
+    check("continuous fixed point vs printed delta/(c+1/2)", abs(comp.value - (-3.0 / 2.5)) / 1.2, 0.5 * WIDTH**2 / 9.0 / 2.5)

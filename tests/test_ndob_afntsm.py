@@ -159,9 +159,17 @@ class HandNdobAfntsm:
     def sw(self, s: float) -> float:
         return sgn(s) if self.g.switching == "sign" else math.tanh(s / self.g.boundary_layer)
 
-    def comp(self, x: float, p_sigma: float, delta: float) -> float:
+    def comp(self, x: float, p_sigma: float, delta: float, limit: float) -> float:
         """eq. (15) over one step with frozen coefficients (exact solution of the linear ODE)."""
         g = self.g
+        if g.compensator_form == "continuous":  # docs/paper-notes.md #8, w a fraction of the input's limit
+            w = g.compensator_width * limit
+            gate = min(1.0, max(abs(delta), abs(x) - g.compensator_threshold) / w)
+            if gate <= 0.0:
+                return x
+            a = gate * (g.compensator_rate + (abs(p_sigma * delta) + 0.5 * delta**2) / (delta**2 + w**2))
+            e = math.exp(-a * self.dt)
+            return x * e + gate * (p_sigma + delta) / a * (1.0 - e)
         if delta == 0.0 and abs(x) < g.compensator_threshold:
             return x
         if delta == 0.0:
@@ -229,7 +237,7 @@ class HandNdobAfntsm:
             self.rho[i] += dt * (-eps * self.rho[i] - eps * (eps * v[i] + a_model))  # eq. (18)
             if abs(sig_p[i]) >= g.dead_zone:
                 self.Lp[i] += dt * g.mu_position[i] * abs(sig_p[i])  # eq. (34)
-            self.dh_p[i] = self.comp(self.dh_p[i], sig_p[i], delta_p[i])  # eq. (15), p(h) = 1
+            self.dh_p[i] = self.comp(self.dh_p[i], sig_p[i], delta_p[i], (2.0, 2.0, 7.0)[i])  # eq. (15), p(h) = 1
         angles, rates = (s.phi, s.theta, s.psi), (s.dphi, s.dtheta, s.dpsi)
         for i in range(3):
             if abs(sig_a[i]) >= g.dead_zone:
@@ -237,7 +245,7 @@ class HandNdobAfntsm:
                 self.La[i][0] += dt * mu[0] * abs(sig_a[i])  # eq. (57)
                 self.La[i][1] += dt * mu[1] * abs(sig_a[i]) * abs(angles[i])  # eq. (58)
                 self.La[i][2] += dt * mu[2] * abs(sig_a[i]) * abs(rates[i])  # eq. (59)
-            self.dh_a[i] = self.comp(self.dh_a[i], sig_a[i] / self.p.inertia[i], delta_a[i])  # p(h) = w = 1/J
+            self.dh_a[i] = self.comp(self.dh_a[i], sig_a[i] / self.p.inertia[i], delta_a[i], 1.0)  # p(h) = w = 1/J
 
 
 def _states_and_refs(n: int, seed: int):
@@ -255,9 +263,9 @@ def _states_and_refs(n: int, seed: int):
 
 
 @pytest.mark.parametrize("switching", ["sign", "tanh"])
-@pytest.mark.parametrize("form", ["printed", "proof"])
-def test_update_matches_eqs_35_and_60_by_hand(switching, form):
-    gains = NdobAfntsmGains(switching=switching, boundary_layer=0.5, compensator_form=form)
+@pytest.mark.parametrize("form, observer_input", [("continuous", "measured"), ("continuous", "commanded"), ("printed", "measured"), ("proof", "measured")])
+def test_update_matches_eqs_35_and_60_by_hand(switching, form, observer_input):
+    gains = NdobAfntsmGains(switching=switching, boundary_layer=0.5, compensator_form=form, observer_input=observer_input)
     ctrl = make_controller("ndob-afntsm", params=P, dt=DT, gains=gains)
     hand = HandNdobAfntsm(gains, P, DT)
     names = ctrl.signal_names
@@ -307,7 +315,7 @@ def test_update_matches_eqs_35_and_60_by_hand(switching, form):
         assert (cmd.u2, cmd.u3, cmd.u4) == pytest.approx(tq, abs=1e-12)
         delta_a = [t - u for t, u in zip(tq, tq_star)]
         # --- advance the hand-made states, then compare the adaptive and compensator states
-        achieved = eq7(s.phi, s.theta, s.psi, cmd.u1, P.mass, P.gravity)
+        achieved = eq7(s.phi, s.theta, s.psi, cmd.u1, P.mass, P.gravity) if observer_input == "measured" else u_sat  # eq. (18)'s p(h)U
         hand.after(s, sig_p, delta_p, achieved, sig_a, delta_a)
         for i, axis in enumerate("xyz"):
             assert got(f"L_hat_{axis}") == pytest.approx(hand.Lp[i], abs=1e-14)
@@ -320,7 +328,7 @@ def test_update_matches_eqs_35_and_60_by_hand(switching, form):
         seen["sat_att"] |= any(d != 0.0 for d in delta_a)
         seen["dead"] |= any(abs(x) < gains.dead_zone for x in sig_p + sig_a)
         seen["grow"] |= any(abs(x) >= gains.dead_zone for x in sig_p + sig_a)
-    print(f"[eqs. (35)/(60) by hand, {switching}/{form}] worst |U* - hand| {worst:.2e} (tol 1e-12)")
+    print(f"[eqs. (35)/(60) by hand, {switching}/{form}/{observer_input}] worst |U* - hand| {worst:.2e} (tol 1e-12)")
     # the sequence exercised every branch: saturation in both loops, inside and outside the dead zone
     assert all(seen.values()), seen
     assert any(v != 0.0 for v in hand.Lp) and any(v != 0.0 for v in hand.dh_p + hand.dh_a)

@@ -14,7 +14,7 @@ from numba import njit
 
 from quadctl.controllers.adaptive import dead_zone_adapt
 from quadctl.controllers.base import register
-from quadctl.controllers.compensator import SaturationCompensator, compensator_advance
+from quadctl.controllers.compensator import FORM_CODES, compensator_advance
 from quadctl.controllers.double_loop import (
     LOOP,
     DoubleLoopController,
@@ -41,6 +41,7 @@ from quadctl.state import Command
 Triple = tuple[float, float, float]
 AXES_POS = ("x", "y", "z")
 AXES_ATT = ("phi", "theta", "psi")
+OBSERVER_INPUTS = {"measured": 0.0, "commanded": 1.0}  # code of the NDOB's input in the kernel
 
 
 @dataclass(frozen=True)
@@ -52,7 +53,14 @@ class NdobAfntsmGains:
     # anti-saturation compensator, eq. (15)
     compensator_rate: float = 2.0  # c_bar_v, 1/s; eq. (44) needs > 1/2
     compensator_threshold: float = 0.001  # delta_hat_vr
-    compensator_form: str = "printed"  # "printed" |delta|^2 of eq. (15), or "proof" |delta_hat|^2 of eq. (40)
+    # "continuous" (default): eq. (15) made continuous at delta -> 0 (docs/paper-notes.md #8); "printed":
+    # |delta|^2 as eq. (15) prints it; "proof": |delta_hat|^2 of eq. (40)
+    compensator_form: str = "continuous"
+    compensator_width: float = 0.05  # the continuous form's delta scale w, as a fraction of each input's limit
+    # What the NDOB's p(h)U of eq. (18) is fed: "measured" = eq. (7) at the measured attitude with the
+    # applied U1 (what the position dynamics (11) receive), or "commanded" = the saturated virtual input
+    # U_v = sats(U*_v) of eq. (14), as eqs. (14)/(28) frame it (docs/paper-notes.md #7)
+    observer_input: str = "measured"
     # position surfaces, eq. (27)
     c: Triple = (1.5, 1.5, 1.5)  # c_1, c_3, c_5 in (1, 2)
     alpha_position: Triple = (2.5, 2.5, 2.5)  # alpha_1, alpha_3, alpha_5, 1/s
@@ -84,6 +92,9 @@ class NdobAfntsmGains:
         require(self.observer_bandwidth > 0.5, "observer_bandwidth (epsilon)", "> 1/2 (eq. (24))", self.observer_bandwidth)
         require(self.compensator_rate > 0.5, "compensator_rate (c_bar)", "> 1/2 (eq. (44))", self.compensator_rate)
         require_positive("compensator_threshold", self.compensator_threshold)
+        require(self.compensator_form in FORM_CODES, "compensator_form", f"one of {', '.join(FORM_CODES)}", self.compensator_form)
+        require(0.0 < self.compensator_width <= 1.0, "compensator_width", "in (0, 1] (a fraction of the input limit)", self.compensator_width)
+        require(self.observer_input in OBSERVER_INPUTS, "observer_input", f"one of {', '.join(OBSERVER_INPUTS)}", self.observer_input)
         require_positive("dead_zone", self.dead_zone)
         require_positive("boundary_layer", self.boundary_layer)
         for i, axis in enumerate(AXES_POS):
@@ -115,9 +126,9 @@ M = memory_layout("NdobAfntsmMemory", SIGNALS, (*per_axis("rho", AXES_POS), *per
 P = params_layout(
     "NdobAfntsmParams",
     (
-        "eps", "c_bar", "delta_r", "printed", "dead_zone", "smooth", "inv_width", "ratio", "q1", "q2", "q3",
-        *(f"{name}_{a}" for name in ("alpha", "beta", "power", "beta_power", "power_less_one", "drag", "lambda1", "lambda2", "b", "eta", "mu") for a in AXES_POS),
-        *(f"{name}_{a}" for name in ("alpha", "beta", "power", "beta_power", "power_less_one", "inertia", "drag", "varphi", "eta", "mu0", "mu1", "mu2") for a in AXES_ATT),
+        "eps", "c_bar", "delta_r", "form", "observer_commanded", "dead_zone", "smooth", "inv_width", "ratio", "q1", "q2", "q3",
+        *(f"{name}_{a}" for name in ("alpha", "beta", "power", "beta_power", "power_less_one", "drag", "lambda1", "lambda2", "b", "eta", "mu", "width") for a in AXES_POS),
+        *(f"{name}_{a}" for name in ("alpha", "beta", "power", "beta_power", "power_less_one", "inertia", "drag", "varphi", "eta", "mu0", "mu1", "mu2", "width") for a in AXES_ATT),
     ),
 )  # fmt: skip
 
@@ -139,13 +150,16 @@ def _position_control(m, p, i, e, de, v, a_ref):
 
 @njit(cache=True)
 def _position_advance(m, p, i, v, achieved):
-    """Observer (18), adaptive bound (34) and compensator (15) of axis i one step on."""
+    """Observer (18), adaptive bound (34) and compensator (15) of axis i one step on; ``achieved`` is
+    eq. (7) at the measured attitude, used unless the observer is fed the commanded U_v."""
     dt, s = p[P.dt], m[M.sigma_x + i]
     delta = m[LOOP.ux + i] - m[LOOP.ux_star + i]  # eq. (14)
     m[M.delta_x + i] = delta
+    if p[P.observer_commanded] != 0.0:
+        achieved = m[LOOP.ux + i]  # sats(U*_v), eq. (14)
     m[M.rho_x + i] = ndob_advance(m[M.rho_x + i], v, achieved - p[P.drag_x + i] * v, p[P.eps], dt)  # f(h) + p(h)U of eq. (11)
     m[M.L_hat_x + i] = dead_zone_adapt(m[M.L_hat_x + i], s, 1.0, p[P.mu_x + i], p[P.dead_zone], dt)
-    m[M.delta_hat_x + i] = compensator_advance(m[M.delta_hat_x + i], s, delta, p[P.c_bar], p[P.delta_r], p[P.printed], dt)  # p(h) = 1
+    m[M.delta_hat_x + i] = compensator_advance(m[M.delta_hat_x + i], s, delta, p[P.c_bar], p[P.delta_r], p[P.form], p[P.width_x + i], dt)  # p(h) = 1
 
 
 @njit(cache=True)
@@ -174,7 +188,7 @@ def _attitude_advance(m, p, i, angle, rate, torque):
     m[j + 1] = dead_zone_adapt(m[j + 1], s, abs(angle), p[P.mu1_phi + i], dz, dt)  # eq. (58)
     m[j + 2] = dead_zone_adapt(m[j + 2], s, abs(rate), p[P.mu2_phi + i], dz, dt)  # eq. (59)
     w_inv = p[P.inertia_phi + i]  # p(h) = w = 1/J
-    m[M.delta_hat_phi + i] = compensator_advance(m[M.delta_hat_phi + i], s / w_inv, delta, p[P.c_bar], p[P.delta_r], p[P.printed], dt)
+    m[M.delta_hat_phi + i] = compensator_advance(m[M.delta_hat_phi + i], s / w_inv, delta, p[P.c_bar], p[P.delta_r], p[P.form], p[P.width_phi + i], dt)
 
 
 @njit(cache=True)
@@ -203,10 +217,12 @@ def ndob_afntsm_update(m, p, s, r, u):
 
 def _gain_slots(g: NdobAfntsmGains, params: VehicleParams) -> dict[str, float]:
     switch = Switching(g.switching, g.boundary_layer)
+    v = g.loop.virtual_limits
+    widths = [g.compensator_width * lim for lim in (v.ux_max, v.uy_max, v.uz_max, *params.limits.torque_max)]  # m/s^2, then N m
     jxx, jyy, jzz = params.inertia
     values = dict(
         eps=g.observer_bandwidth, c_bar=g.compensator_rate, delta_r=g.compensator_threshold,
-        printed=SaturationCompensator(g.compensator_rate, g.compensator_threshold, g.compensator_form).printed,
+        form=FORM_CODES[g.compensator_form], observer_commanded=OBSERVER_INPUTS[g.observer_input],
         dead_zone=g.dead_zone, smooth=switch.smooth, inv_width=switch.inv_width, ratio=g.m / g.n,
         q1=(jyy - jzz) / jxx, q2=(jzz - jxx) / jyy, q3=(jxx - jyy) / jzz,  # eq. (11)
     )  # fmt: skip
@@ -214,13 +230,15 @@ def _gain_slots(g: NdobAfntsmGains, params: VehicleParams) -> dict[str, float]:
         surf = FastTerminalSurface(g.alpha_position[i], g.beta_position[i], g.c[i])
         values.update({f"alpha_{a}": surf.alpha, f"beta_{a}": surf.beta, f"power_{a}": surf.power, f"beta_power_{a}": surf.beta_power,
                        f"power_less_one_{a}": surf.power_less_one, f"drag_{a}": params.drag_linear[i], f"lambda1_{a}": g.lambda1[i],
-                       f"lambda2_{a}": g.lambda2[i], f"b_{a}": g.b[i], f"eta_{a}": g.eta_position[i], f"mu_{a}": g.mu_position[i]})  # fmt: skip
+                       f"lambda2_{a}": g.lambda2[i], f"b_{a}": g.b[i], f"eta_{a}": g.eta_position[i], f"mu_{a}": g.mu_position[i],
+                       f"width_{a}": widths[i]})  # fmt: skip
     for i, a in enumerate(AXES_ATT):
         surf = FastTerminalSurface(g.alpha_attitude[i], g.beta_attitude[i], g.p / g.q)
         mu0, mu1, mu2 = g.mu_attitude[i]
         values.update({f"alpha_{a}": surf.alpha, f"beta_{a}": surf.beta, f"power_{a}": surf.power, f"beta_power_{a}": surf.beta_power,
                        f"power_less_one_{a}": surf.power_less_one, f"inertia_{a}": params.inertia[i], f"drag_{a}": params.drag_angular[i],
-                       f"varphi_{a}": g.varphi[i], f"eta_{a}": g.eta_attitude[i], f"mu0_{a}": mu0, f"mu1_{a}": mu1, f"mu2_{a}": mu2})  # fmt: skip
+                       f"varphi_{a}": g.varphi[i], f"eta_{a}": g.eta_attitude[i], f"mu0_{a}": mu0, f"mu1_{a}": mu1, f"mu2_{a}": mu2,
+                       f"width_{a}": widths[3 + i]})  # fmt: skip
     return values
 
 
