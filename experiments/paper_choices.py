@@ -26,8 +26,14 @@ CASES = {
         ("tanh(s/0.1), fast", {"gains_overrides": {"boundary_layer": 0.1}, "physics_dt": 0.0009}),
     ],
     "compensator (15)": [
-        ("printed |delta|^2 (default)", {}),
+        ("continuous (default)", {}),
+        ("printed |delta|^2", {"gains_overrides": {"compensator_form": "printed"}}),
         ("proof |delta_hat|^2", {"gains_overrides": {"compensator_form": "proof"}}),
+    ],
+    # docs/paper-notes.md #22: tanh width x epsilon x what the NDOB is fed
+    "readings": [
+        (f"tanh(s/{bl:g}), eps {eps:g}, {inp}", {"gains_overrides": {"boundary_layer": bl, "observer_bandwidth": eps, "observer_input": inp}})
+        for bl in (1.0, 0.3, 0.1) for eps in (5.0, 20.0) for inp in ("measured", "commanded")
     ],
     "start state": [
         ("origin (default)", {}),
