@@ -190,12 +190,14 @@ def write_reproduction(
     videos: bool = True,
     video_options: dict | None = None,
     progress: bool = False,
+    rate_study: bool = False,
     **kwargs,
 ) -> tuple[Reproduction, Path]:
     """Fly, write ``tables.md`` and (``figures``) the paper's figures per scenario and timing as PNG;
     then per scenario (first timing and start): ``scenario<S>_ndob-afntsm.rrd`` (``recordings``),
     ``scenario<S>_ndob-afntsm.mp4`` (``videos``, ``video_options`` passed to ``render_video``) and
-    ``scenario<S>_all_methods.rrd`` with every controller under ``/flights/<controller>`` (``recordings``)."""
+    ``scenario<S>_all_methods.rrd`` with every controller under ``/flights/<controller>`` (``recordings``);
+    with ``rate_study``, ``rate_study.md`` and ``figures/rate_study.png`` (quadctl.studies.rate_study)."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     try:
@@ -232,4 +234,8 @@ def write_reproduction(
             render_video(flights[WATCHED], out / f"scenario{scen}_{WATCHED}.mp4", **{**VIDEO_OPTIONS, **(video_options or {})})
             bar.update(1)
     bar.close()
+    if rate_study:
+        from quadctl.studies.rate_study import write_rate_study
+
+        write_rate_study(out, controllers_in_paper_order(), processes=kwargs.get("processes"))
     return rep, path

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import re
 
 from quadctl.metrics import ESI_STATES
@@ -25,3 +26,27 @@ def test_tables_hold_every_method_state_and_input_with_finite_values():
     assert float(paper) == TABLE2_ESI["1"]["ndob-afntsm"]["x"]
     assert float(ours) == round(rep.results[("1", "zoh", "origin", "ndob-afntsm")].metrics().esi["x"], 4)
     assert rows["x"].rstrip(" |").split("|")[-1].strip() in ("yes", "no")
+
+
+def test_rate_study_flies_every_period_and_finds_the_yaw_limit_cycle(tmp_path):
+    """Two controllers, scenario 1 cut at 4 s, control periods 0.0009 and 0.009 s on the 0.0009 s
+    physics and 0.009 s on the 0.009 s physics (a period shorter than the physics step is not flown):
+    3 flights each. NDOB-AFNTSM's yaw loop limit-cycles at 0.009 s (docs/paper-notes.md #15): its u4
+    IADU grows past ONSET_FACTOR x the 0.0009 s value, so the onset of u4 is 0.009 s; PID's does not."""
+    from quadctl.studies.rate_study import ONSET_FACTOR, chattering_onsets, rate_study_markdown, run_rate_study, write_rate_figure
+
+    points = run_rate_study(["ndob-afntsm", "pid"], "1", periods=(0.0009, 0.009), duration=4.0, processes=2)
+    assert [(p.controller, p.physics_dt, p.control_dt) for p in points] == [
+        (c, ph, pe) for c in ("ndob-afntsm", "pid") for ph, pe in ((0.0009, 0.0009), (0.0009, 0.009), (0.009, 0.009))
+    ]
+    assert all(p.status == "ok" and all(math.isfinite(v) for v in p.iadu.values()) for p in points)
+    by = {(p.controller, p.physics_dt, p.control_dt): p for p in points}
+    ratio = by[("ndob-afntsm", 0.0009, 0.009)].iadu["u4"] / by[("ndob-afntsm", 0.0009, 0.0009)].iadu["u4"]
+    print(f"[NDOB-AFNTSM u4 IADU 0.009 s / 0.0009 s] {ratio:.1f} (onset factor {ONSET_FACTOR:g})")
+    onsets = chattering_onsets(points)
+    assert onsets["ndob-afntsm"]["u4"] == 0.009
+    assert onsets["pid"]["u4"] is None
+    md = rate_study_markdown(points, "1")
+    assert md.count("| ndob-afntsm | 0.0009 |") == 2 and "onset u4" in md
+    png = write_rate_figure(points, tmp_path / "figures" / "rate_study.png")
+    assert png.stat().st_size > 10_000 and not list(png.parent.glob(".*.tmp"))
