@@ -12,6 +12,12 @@ Per axis, with e = measured - reference (eq. (16)) and y' the measured rate:
   the saturated output deeper into saturation, i.e. while delta e <= 0 with delta = U - U* the
   saturation error of eq. (14) the double loop reports (position: the eq. (76) virtual limits,
   attitude: the torque limits). I is frozen otherwise, never reset.
+* acceleration-aware position loop: the proportional term kp e is kd times a velocity demand
+  v(e) = -(kp/kd) e, and that demand is capped where it stops being a speed the eq. (76) limit can
+  still stop from within |e|: beyond |e| = U_max (kd/kp)^2, v = -sign(e) sqrt(2 U_max (|e| - U_max (kd/kp)^2 / 2))
+  (C1 at the joint; the square-root law of a time-optimal approach), with U_max less a reserve for the
+  disturbance the loop rejects while it brakes (braking_reserve). The linear PD brakes only when
+  kd |y'| > kp |e|, too late for a large error under a 2 m/s^2 limit (docs/baselines.md).
 * f: reference-acceleration feed-forward in the position loop (U_v is an acceleration, eq. (7)).
   The attitude loop is model-free: torques from gains only, no inertia, drag or coupling terms.
 
@@ -22,6 +28,8 @@ U*_z of eq. (7)), attitude outputs N m.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+
+import math
 
 from numba import njit
 
@@ -42,7 +50,8 @@ class PidGains:
 
     The search placed the poles of each loop on its nominal double integrator (mass 1 for the position,
     J for the attitude): kp = M w^2, kd = 2 zeta M w, ki = kappa M w^3, and chose w_position 5.175 rad/s, w_attitude
-    42.71 rad/s, zeta 1.526, kappa 0.01348 (experiments/baseline_gains.json).
+    42.71 rad/s, zeta 1.526, kappa 0.01348 (experiments/baseline_gains.json), for the linear PD; kept for the
+    braking position loop (docs/baselines.md: re-running the search for it picks gains with a worse take-off).
     """
 
     # position loop, U* in m/s^2
@@ -55,6 +64,11 @@ class PidGains:
     kd_attitude: Triple = (2.751367, 2.764406, 4.772513)  # N m s/rad
     rate_setpoint_weight: float = 1.0  # c in kd (y' - c r'), [0, 1]; 0 = pure derivative on measurement
     acceleration_feedforward: float = 1.0  # f in f r'' (position loop), [0, 1]
+    # cap the position loop's velocity demand at the stopping speed of the eq. (76) limit (False: linear PD)
+    braking_limit: bool = True
+    # of that limit, the part the approach keeps for rejecting the disturbance while it brakes: the paper's
+    # disturbances (eqs. (78)/(79)) reach 0.8 m/s^2 on an axis, so it plans to stop with U_max - 0.8
+    braking_reserve: float = 0.8  # m/s^2, below every eq. (76) limit
     loop: LoopSettings = field(default_factory=LoopSettings)
 
     def __post_init__(self) -> None:
@@ -69,6 +83,11 @@ class PidGains:
             require(len(values) == 3, name, f"3 values ({', '.join(axes)})", values)
             for axis, value in zip(axes, values):
                 require(require_finite(f"{name}[{axis}]", value) >= 0.0, f"{name}[{axis}]", ">= 0", value)
+        require(isinstance(self.braking_limit, bool), "braking_limit", "true or false", self.braking_limit)
+        lims = self.loop.virtual_limits
+        smallest = min(lims.ux_max, lims.uy_max, lims.uz_max)
+        reserve = require_finite("braking_reserve", self.braking_reserve)
+        require(0.0 <= reserve < smallest, "braking_reserve", f"in [0, {smallest:g}) m/s^2 (the smallest eq. (76) limit)", reserve)
         for name in ("rate_setpoint_weight", "acceleration_feedforward"):
             value = require_finite(name, getattr(self, name))
             require(0.0 <= value <= 1.0, name, "in [0, 1]", value)
@@ -78,6 +97,19 @@ class PidGains:
 def pid_output(e, rate, ref_rate, ref_acc, integral, kp, ki, kd, c, f):
     """u = f r'' - kp e - ki I - kd (y' - c r')."""
     return f * ref_acc - kp * e - ki * integral - kd * (rate - c * ref_rate)
+
+
+@njit(cache=True)
+def braking_error(e, k, a_max):
+    """The error the proportional term sees so that kp e_b = -kd v(e), with v the velocity demand
+    -k e (k = kp/kd) capped at the speed sqrt(2 a_max (|e| - d/2)) from which a_max stops within |e|
+    beyond d = a_max / k^2 (value and slope continuous at d). a_max = inf leaves e unchanged."""
+    d = a_max / (k * k)
+    magnitude = abs(e)
+    if magnitude <= d:
+        return e
+    shaped = math.sqrt(2.0 * a_max * (magnitude - 0.5 * d)) / k
+    return shaped if e > 0.0 else -shaped
 
 
 @njit(cache=True)
@@ -110,7 +142,7 @@ class _PidAxis:
 
 SIGNALS = per_axis_signals("integral", "integral", AXES)
 M = memory_layout("PidMemory", SIGNALS, per_axis("e", AXES))
-P = params_layout("PidParams", ("c", *(f"{name}_{a}" for name in ("kp", "ki", "kd", "f") for a in AXES)))
+P = params_layout("PidParams", ("c", *(f"{name}_{a}" for name in ("kp", "ki", "kd", "f") for a in AXES), *per_axis("brake", AXES_POS)))
 
 
 @njit(cache=True)
@@ -120,11 +152,20 @@ def _axis(m, p, a, e, rate, ref_rate, ref_acc):
 
 
 @njit(cache=True)
+def _position_axis(m, p, a, e, rate, ref_rate, ref_acc):
+    """As _axis, with the proportional term on the braking-shaped error; the integral keeps the true e."""
+    m[M.e_x + a] = e
+    kp, kd = p[P.kp_x + a], p[P.kd_x + a]
+    shaped = braking_error(e, kp / kd, p[P.brake_x + a])
+    return pid_output(shaped, rate, ref_rate, ref_acc, m[M.integral_x + a], kp, p[P.ki_x + a], kd, p[P.c], p[P.f_x + a])
+
+
+@njit(cache=True)
 def pid_update(m, p, s, r, u):
     """One cascaded-PID step; the attitude loop is model-free (no reference acceleration: f = 0)."""
-    m[LOOP.ux_star] = _axis(m, p, 0, s[S.x] - r[R.x], s[S.vx], r[R.vx], r[R.ax])
-    m[LOOP.uy_star] = _axis(m, p, 1, s[S.y] - r[R.y], s[S.vy], r[R.vy], r[R.ay])
-    m[LOOP.uz_star] = _axis(m, p, 2, s[S.z] - r[R.z], s[S.vz], r[R.vz], r[R.az])
+    m[LOOP.ux_star] = _position_axis(m, p, 0, s[S.x] - r[R.x], s[S.vx], r[R.vx], r[R.ax])
+    m[LOOP.uy_star] = _position_axis(m, p, 1, s[S.y] - r[R.y], s[S.vy], r[R.vy], r[R.ay])
+    m[LOOP.uz_star] = _position_axis(m, p, 2, s[S.z] - r[R.z], s[S.vz], r[R.vz], r[R.az])
     u1 = loop_attitude_command(m, p, r)
     m[LOOP.u2_star] = _axis(m, p, 3, s[S.phi] - m[LOOP.phi_c], s[S.dphi], m[LOOP.dphi_c], 0.0)
     m[LOOP.u3_star] = _axis(m, p, 4, s[S.theta] - m[LOOP.theta_c], s[S.dtheta], m[LOOP.dtheta_c], 0.0)
@@ -145,6 +186,9 @@ class Pid(DoubleLoopController):
     def __init__(self, *, params: VehicleParams, dt: float, gains: PidGains | None = None) -> None:
         g = self.gains = gains if gains is not None else PidGains()
         values = {"c": g.rate_setpoint_weight}
+        limits = g.loop.virtual_limits
+        for a, limit in zip(AXES_POS, (limits.ux_max, limits.uy_max, limits.uz_max)):
+            values[f"brake_{a}"] = limit - g.braking_reserve if g.braking_limit else math.inf
         for i, a in enumerate(AXES):
             kp, ki, kd = (g.kp_position, g.ki_position, g.kd_position) if i < 3 else (g.kp_attitude, g.ki_attitude, g.kd_attitude)
             values.update({f"kp_{a}": kp[i % 3], f"ki_{a}": ki[i % 3], f"kd_{a}": kd[i % 3], f"f_{a}": g.acceleration_feedforward if i < 3 else 0.0})

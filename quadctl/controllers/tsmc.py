@@ -7,7 +7,8 @@ Per axis, with the nominal model of eq. (11) (drag k, gyroscopic coupling q, ine
 
 where dde_eq is the error acceleration that holds the surface still (``equivalent`` of the surface)
 and K a constant switching gain. TSMC flies the classic terminal surface sigma = de + beta sig(e)^(q/p)
-(:class:`TerminalSurface`, with its singularity guarded by e_min). No observer, no adaptation, no
+(:class:`TerminalSurface`, with its singularity guarded by e_min, on the position axes sized so the
+surface's local velocity gain does not outrun the attitude loop: :meth:`TsmcGains.position_guard`). No observer, no adaptation, no
 saturation compensator: the double loop saturates its inputs to eq. (76) like every controller.
 
 The flown law is the compiled kernel of :mod:`quadctl.controllers.sliding`, shared with NTSMC (another
@@ -159,7 +160,9 @@ class TsmcGains:
     beta_attitude: Triple = (1.967842, 1.967842, 1.967842)  # beta, rad^(1 - q/p)/s
     p: int = 5  # odd
     q: int = 3  # odd, q < p: r = q/p = 0.6
-    e_min_position: float = 1e-3  # m: |e| clamped below in beta r |e|^(r-1) de (the singularity guard)
+    # |e| clamped below at e_min in beta r |e|^(r-1) de (the singularity guard). None for the position
+    # axes: sized by the cascade rule of position_guard() (docs/baselines.md); a number overrides it
+    e_min_position: float | None = None  # m
     e_min_attitude: float = 1e-3  # rad
     # constant switching gains
     k_position: Triple = (7.27323, 7.27323, 7.27323)  # K_v, m/s^2
@@ -172,8 +175,27 @@ class TsmcGains:
     def __post_init__(self) -> None:
         check_sliding_gains(self, "k_position", "k_attitude")
         require(self.q < self.p, "q", f"< p = {self.p} (terminal surface: 0 < q/p < 1)", self.q)
-        require_positive("e_min_position", self.e_min_position)
+        if self.e_min_position is not None:
+            require_positive("e_min_position", self.e_min_position)
         require_positive("e_min_attitude", self.e_min_attitude)
+
+    def position_guard(self) -> Triple:
+        """e_min of each position axis: given, or where the surface's velocity gain meets the attitude loop.
+
+        Inside the guard the position surface is locally sigma = de + lambda e with the velocity-error
+        gain lambda = beta r e_min^(r-1); above it the terminal term's gain grows without bound as
+        |e| -> 0 (17 1/s at 1 mm with the tuned beta). The position law acts only through the tilt, which
+        the attitude law reaches at the rate K / w of its switching term -K tanh(sigma / w) near its
+        surface (the equivalent control holds sigma, only the switching term reduces it). A cascade's
+        outer loop must not ask to correct velocity errors faster than its inner loop can tilt, so the
+        guard caps lambda at the slower of the roll and pitch reaching rates:
+            e_min = (beta r w / K_att)^(1 / (1 - r)).
+        """
+        if self.e_min_position is not None:
+            return (self.e_min_position,) * 3
+        r = self.q / self.p
+        reaching_rate = min(self.k_attitude[0], self.k_attitude[1]) / self.boundary_layer  # 1/s
+        return tuple((beta * r / reaching_rate) ** (1.0 / (1.0 - r)) for beta in self.beta_position)  # type: ignore[return-value]
 
 
 def terminal_surface_slots(beta: float, power: float, e_min: float) -> dict[str, float]:
@@ -186,7 +208,8 @@ class Tsmc(SlidingModeController):
     def __init__(self, *, params: VehicleParams, dt: float, gains: TsmcGains | None = None) -> None:
         g = self.gains = gains if gains is not None else TsmcGains()
         r = g.q / g.p
-        surfaces = [terminal_surface_slots(g.beta_position[i], r, g.e_min_position) for i in range(3)]
+        guard = g.position_guard()
+        surfaces = [terminal_surface_slots(g.beta_position[i], r, guard[i]) for i in range(3)]
         surfaces += [terminal_surface_slots(g.beta_attitude[i], r, g.e_min_attitude) for i in range(3)]
         ks = [{"k": ConstantGain(k).k} for k in (*g.k_position, *g.k_attitude)]
         super().__init__(params=params, dt=dt, loop=g.loop, switch=Switching(g.switching, g.boundary_layer), surfaces=surfaces, gains=ks, nonsingular=False)
