@@ -79,6 +79,7 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("--no-video", action="store_true", help="skip the NDOB-AFNTSM videos (the slow part; .rrd recordings are still written)")
     rep.add_argument("--no-progress", action="store_true", help="no progress bars on stderr")
     rep.add_argument("--rate-study", action="store_true", help="also fly every controller at control periods 0.0009-0.009 s (rate_study.md, figures/rate_study.png; the heavy part)")
+    rep.add_argument("--decomposition", action="store_true", help="also split NDOB-AFNTSM's ESI by source (trajectory, d_x, d_y, d_z, attitude disturbances) into tables.md")
     mc = sub.add_parser("montecarlo", help="fly controllers over random vehicles, disturbances and starts on Dask; print the summary")
     add_montecarlo_arguments(mc)
     bench = sub.add_parser("bench", help="per-step cost of every controller against the bare MuJoCo step")
@@ -391,7 +392,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     from quadctl.reproduce import QUICK_VIDEO_OPTIONS
 
     kwargs = dict(timings=("zoh",), starts=("origin",), video_options=QUICK_VIDEO_OPTIONS) if args.quick else {}
-    rep, path = write_reproduction(args.out, processes=args.processes, videos=not args.no_video, progress=not args.no_progress, rate_study=args.rate_study, **kwargs)
+    rep, path = write_reproduction(args.out, processes=args.processes, videos=not args.no_video, progress=not args.no_progress, rate_study=args.rate_study, decomposition=args.decomposition, **kwargs)
     print(rep.markdown)
     _list_written([path, *sorted(p for p in Path(args.out).glob("*") if p.is_file() and p != path),
                    *sorted((Path(args.out) / "figures").glob("*"))])  # fmt: skip

@@ -191,13 +191,15 @@ def write_reproduction(
     video_options: dict | None = None,
     progress: bool = False,
     rate_study: bool = False,
+    decomposition: bool = False,
     **kwargs,
 ) -> tuple[Reproduction, Path]:
     """Fly, write ``tables.md`` and (``figures``) the paper's figures per scenario and timing as PNG;
     then per scenario (first timing and start): ``scenario<S>_ndob-afntsm.rrd`` (``recordings``),
     ``scenario<S>_ndob-afntsm.mp4`` (``videos``, ``video_options`` passed to ``render_video``) and
     ``scenario<S>_all_methods.rrd`` with every controller under ``/flights/<controller>`` (``recordings``);
-    with ``rate_study``, ``rate_study.md`` and ``figures/rate_study.png`` (quadctl.studies.rate_study)."""
+    with ``rate_study``, ``rate_study.md`` and ``figures/rate_study.png`` (quadctl.studies.rate_study); with
+    ``decomposition``, NDOB-AFNTSM's source decomposition appended to ``tables.md`` (quadctl.studies.decomposition)."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     try:
@@ -207,6 +209,10 @@ def write_reproduction(
         raise
     path = out / "tables.md"
     path.write_text(rep.markdown)
+    if decomposition:
+        from quadctl.studies.decomposition import append_decomposition
+
+        append_decomposition(path, scenarios=kwargs.get("scenarios", ("1", "2")), starts=kwargs.get("starts", ("origin", "reference")), processes=kwargs.get("processes"))
     scenarios = list(dict.fromkeys(k[0] for k in rep.results))
     timings = list(dict.fromkeys(k[1] for k in rep.results))
     start = next(iter(rep.results))[2]
