@@ -27,9 +27,8 @@ U*_z of eq. (7)), attitude outputs N m.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-
 import math
+from dataclasses import dataclass, field
 
 from numba import njit
 
@@ -123,7 +122,7 @@ def pid_integrate(integral, e, delta, dt):
 class _PidAxis:
     """u = f r'' - kp e - ki I - kd (y' - c r'), with conditional integration of I."""
 
-    __slots__ = ("kp", "ki", "kd", "c", "f", "integral", "e")
+    __slots__ = ("c", "e", "f", "integral", "kd", "ki", "kp")
 
     def __init__(self, kp: float, ki: float, kd: float, c: float, f: float) -> None:
         self.kp, self.ki, self.kd, self.c, self.f = float(kp), float(ki), float(kd), float(c), float(f)

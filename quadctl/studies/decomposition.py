@@ -120,4 +120,4 @@ def decomposition_markdown(decompositions: list[Decomposition]) -> str:
     return "\n".join(lines)
 
 
-__all__ = ["Decomposition", "SOURCES", "append_decomposition", "decompose", "source_scenarios", "decomposition_markdown", "run_decomposition", "with_disturbances"]
+__all__ = ["SOURCES", "Decomposition", "append_decomposition", "decompose", "decomposition_markdown", "run_decomposition", "source_scenarios", "with_disturbances"]
