@@ -122,7 +122,7 @@ def pid_integrate(integral, e, delta, dt):
 class _PidAxis:
     """u = f r'' - kp e - ki I - kd (y' - c r'), with conditional integration of I."""
 
-    __slots__ = ("c", "e", "f", "integral", "kd", "ki", "kp")
+    __slots__ = ("kp", "ki", "kd", "c", "f", "integral", "e")
 
     def __init__(self, kp: float, ki: float, kd: float, c: float, f: float) -> None:
         self.kp, self.ki, self.kd, self.c, self.f = float(kp), float(ki), float(kd), float(c), float(f)

@@ -68,7 +68,7 @@ class ConstantGain:
 class SlidingAxis:
     """One axis of a sliding-mode law: the error acceleration dde_eq(e, de) - K switch(sigma)."""
 
-    __slots__ = ("_equivalent", "_gain_advance", "_gain_value", "_surface_value", "gain", "k", "sigma", "surface", "switch")
+    __slots__ = ("surface", "gain", "switch", "sigma", "k", "_surface_value", "_equivalent", "_gain_value", "_gain_advance")
 
     def __init__(self, surface: Surface, gain: SwitchingGain, switch: Switching) -> None:
         self.surface, self.gain, self.switch = surface, gain, switch
