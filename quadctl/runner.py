@@ -42,6 +42,14 @@ def least_flight_bytes(duration: float, control_dt: float, substeps: int, record
     return steps, flight_bytes(steps, substeps, every=record_every, signals=0)
 
 
+def _check_flight_memory(steps: int, need: int) -> None:
+    """The one message of the :data:`MAX_FLIGHT_BYTES` bound, early (the least) or exact."""
+    per_step = max(need // max(steps, 1), 1)
+    require(need <= MAX_FLIGHT_BYTES, "flight memory (duration / control_dt steps x signals, + physics steps x disturbances)",
+            f"<= {MAX_FLIGHT_BYTES / 2**30:g} GiB, i.e. at most about {MAX_FLIGHT_BYTES // per_step:,} control steps here (record_every and record_signals keep fewer)",
+            f"{steps:,} steps of {per_step:,} B = {need / 2**30:.2f} GiB")  # fmt: skip
+
+
 @dataclasses.dataclass(frozen=True)
 class FlightTiming:
     """A flight's scenario (at the flown duration) and steps, every bound checked (:func:`flight_timing`)."""
@@ -67,10 +75,7 @@ def flight_timing(scenario: str | Scenario, *, physics_dt: float = PAPER_TIMESTE
         scen = dataclasses.replace(scen, duration=check_duration(duration, above=scen.transient, above_name="the scenario's transient"))
     require(isinstance(record_every, (int, np.integer)) and not isinstance(record_every, bool) and record_every >= 1, "record_every", "a whole number >= 1", record_every)
     steps, need = least_flight_bytes(scen.duration, float(control_dt), substeps, int(record_every))
-    per_step = need // max(steps, 1)
-    require(need <= MAX_FLIGHT_BYTES, "flight memory (duration / control_dt steps x signals, + physics steps x disturbances)",
-            f"<= {MAX_FLIGHT_BYTES / 2**30:g} GiB, i.e. at most about {MAX_FLIGHT_BYTES // per_step:,} control steps here",
-            f"{steps:,} steps of {per_step:,} B = {need / 2**30:.2f} GiB")  # fmt: skip
+    _check_flight_memory(steps, need)
     return FlightTiming(scen, physics_dt, float(control_dt), substeps, steps, need)
 
 
@@ -196,10 +201,7 @@ def fly(
     sensed = any(stage.kind == "sensor" for stage in pipeline)
     need = flight_bytes(n, substeps, every=record_every, sensors=sensed, signals=len(kept),
                         disturbance_columns=12 if any(stage.kind == "environment" for stage in pipeline) else 6)  # fmt: skip
-    per_step = need // max(n, 1)
-    require(need <= MAX_FLIGHT_BYTES, "flight memory (duration / control_dt steps x signals, + physics steps x disturbances)",
-            f"<= {MAX_FLIGHT_BYTES / 2**30:g} GiB, i.e. at most about {MAX_FLIGHT_BYTES // max(per_step, 1):,} control steps here (record_every and record_signals keep fewer)",
-            f"{n:,} steps of {per_step:,} B = {need / 2**30:.2f} GiB")  # fmt: skip
+    _check_flight_memory(n, need)
     vehicle = vehicle_for_flight(nominal, inertia_variation=inertia_variation, mass_variation=mass_variation, seed=seed)
     sim = make_plant(plant, params=vehicle, timestep=physics_dt)
     ctrl.reset()
