@@ -25,6 +25,7 @@ from quadctl.params import PAPER_VEHICLE, VehicleParams
 from quadctl.plant import make_plant
 from quadctl.result import FlightResult
 from quadctl.scenarios import Scenario, get_scenario
+from quadctl.scenarios.scenario import flight_tables
 from quadctl.vehicles import scaling as _scaled_scenarios  # noqa: F401  (registers crazyflie-1, crazyflie-2, ...)
 from quadctl.stages.base import KINDS, FlightContext, Stage
 from quadctl.stages.sensors import SensorNoise
@@ -206,12 +207,10 @@ def fly(
     sim = make_plant(plant, params=vehicle, timestep=physics_dt)
     ctrl.reset()
 
-    t_ctrl = np.arange(n) * control_dt
-    ref_array = scen.reference(t_ctrl)
-    t_phys = t_ctrl if substeps == 1 and control_dt == physics_dt else np.arange(n * substeps) * physics_dt
-    dist = scen.disturbances(t_phys + disturbance_time_shift if disturbance_time_shift else t_phys)
+    tables = flight_tables(scen, n, control_dt, substeps, physics_dt, disturbance_time_shift)  # shared, read-only
+    t_ctrl, ref_array, t_phys, dist = tables.t_control, tables.reference, tables.t_physics, tables.disturbances
     if disturbance_scale != 1.0:
-        dist *= disturbance_scale
+        dist = dist * disturbance_scale
 
     r0 = Reference(*ref_array[0].tolist())
     pose = (0.0,) * 6 if start == "origin" else (r0.x, r0.y, r0.z, 0.0, 0.0, r0.psi)

@@ -207,6 +207,28 @@ def test_serial_and_dask_give_identical_tables(serial_table, tmp_path, monkeypat
     same(run_montecarlo(CONTROLLERS, "1", RUNS, SEED, MIXED, scheduler="local", n_workers=2, progress=False), serial_table)
 
 
+def test_threads_give_the_serial_table_bitwise_and_their_loops_release_the_gil(serial_table, tmp_path):
+    # the default scheduler: flights on threads of this process, the compiled loop without the GIL
+    df = run_montecarlo(CONTROLLERS, "1", RUNS, SEED, MIXED, scheduler="threads", n_workers=3, out_dir=tmp_path, progress=False)
+    same(df, serial_table)
+    same(pd.read_parquet(tmp_path / "results.parquet"), serial_table)
+    # what lets the threads fly at once: every compiled flight loop of this process was built without the GIL
+    from quadctl.flight import step
+
+    loops = [loop for _, loop in step._COMPILED.values() if loop is not None]
+    assert loops and all(loop.targetoptions.get("nogil") is True for loop in loops), [loop.targetoptions for loop in loops]
+
+
+def test_a_sweep_whose_flights_run_a_python_loop_is_not_flown_on_threads():
+    from quadctl.montecarlo.sweep import _Stop, _threads_fly
+    from quadctl.montecarlo.table import SweepJob
+    from quadctl.scenarios import get_scenario
+
+    job = SweepJob(get_scenario("1"), MIXED, SEED, {"plant": "newton-euler"})  # a plant with no physics kernel
+    assert _threads_fly(["pid"], job, _Stop()) is False
+    assert _threads_fly(["pid"], SweepJob(get_scenario("1"), MIXED, SEED, {"plant": "analytic"}), _Stop()) is True
+
+
 def test_resume_after_an_interruption_gives_the_uninterrupted_table(serial_table, tmp_path, monkeypatch):
     real_row = mc.table.flight_row
     flown = []

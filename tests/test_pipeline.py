@@ -315,3 +315,34 @@ def test_a_flight_from_the_command_line_imports_neither_scipy_linalg_nor_glfw():
     env = {k: v for k, v in os.environ.items() if k != "MUJOCO_GL"}
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, check=True).stdout.split()
     assert out[-2:] == ["['numba.np.arraymath']", "3.0"]
+
+
+def test_a_stop_flag_set_from_another_thread_ends_a_flight_within_its_check_interval():
+    """quadctl.flight.loop.stopping: a sweep's threads stop their flights in progress on Ctrl-C."""
+    import threading
+
+    import numpy as np
+
+    from quadctl.flight.loop import FlightStopped, stopping
+    from quadctl.flight.step import STOP_EVERY
+
+    with stopping(np.ones(1)), pytest.raises(FlightStopped, match="stopped at control step 0 of"):
+        fly("pid", "1", plant="analytic")
+    flag, outcome = np.zeros(1), {}
+
+    def long_flight():
+        with stopping(flag):
+            try:
+                outcome["result"] = fly("pid", "1", plant="analytic", duration=20_000.0)  # 2.2 million steps
+            except FlightStopped as exc:
+                outcome["stopped"] = str(exc)
+
+    flying = threading.Thread(target=long_flight)
+    flying.start()
+    flying.join(2.0)  # the set-up of 2.2 million steps takes about a second; then the loop flies for seconds
+    flag[0] = 1.0
+    flying.join(30.0)
+    assert not flying.is_alive() and "result" not in outcome, outcome
+    step = int(outcome["stopped"].split("control step ")[1].split()[0])
+    assert step % STOP_EVERY == 0 and step < 2_222_223, outcome  # stopped at a check, before the end
+    assert fly("pid", "1", plant="analytic").ok  # outside the block the flag is not looked at

@@ -344,20 +344,29 @@ def test_the_sweep_record_holds_every_setting_the_gains_and_the_code(scenario_fi
 SOAK_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGKILL, signal.SIGTERM, signal.SIGKILL, signal.SIGINT)
 
 
+# (scheduler, samples per controller, the latest moment of a signal after the sweep holds its lock, s):
+# threads have no cluster to start and fly the 3 s flights ~15 times faster, so their sweep is longer
+SOAK_RUNS = {"local": (30, 4.0), "threads": (600, 1.5)}
+
+
 @pytest.mark.soak
-def test_soak_a_sweep_interrupted_by_sigint_sigterm_and_sigkill_ends_with_the_uninterrupted_table(scenario_file, tmp_path):
-    """Six runs of one sweep (2 controllers x 30 samples) on a 2-worker LocalCluster, each stopped at
-    a random moment (seeded) by SIGINT, SIGTERM or SIGKILL, then one run to the end: its table equals
-    the uninterrupted sweep's (flown in this process), bitwise but the wall times; SIGINT / SIGTERM end
-    the command with 130 / 143 and leave no process; a SIGKILLed run's workers go when it goes."""
+@pytest.mark.parametrize("scheduler", sorted(SOAK_RUNS))
+def test_soak_a_sweep_interrupted_by_sigint_sigterm_and_sigkill_ends_with_the_uninterrupted_table(scenario_file, tmp_path, scheduler):
+    """Six runs of one sweep (2 controllers x N samples) on 2 workers (a LocalCluster's processes, or
+    threads), each stopped at a random moment (seeded) by SIGINT, SIGTERM or SIGKILL, then one run to
+    the end: its table equals the uninterrupted sweep's (flown in this process), bitwise but the wall
+    times; SIGINT / SIGTERM end the command with 130 / 143 and leave no process; a SIGKILLed run's
+    workers go when it goes."""
+    runs, latest = SOAK_RUNS[scheduler]
     out = tmp_path / "soak"
-    args = ["montecarlo", "--controllers", "pid,ndob-afntsm", "--scenario", str(scenario_file), "--runs", "30", "--workers", "2", "--out", str(out), "--no-progress", "--no-plots", *FLAGS]
+    args = ["montecarlo", "--controllers", "pid,ndob-afntsm", "--scenario", str(scenario_file), "--runs", str(runs), "--workers", "2",
+            "--scheduler", scheduler, "--out", str(out), "--no-progress", "--no-plots", *FLAGS]  # fmt: skip
     rng = np.random.default_rng(16)
     made = {s.name: 0 for s in set(SOAK_SIGNALS)}
     for sig in SOAK_SIGNALS:
         proc = python_m_quadctl(*args)
         started(proc, out)
-        time.sleep(float(rng.uniform(0.0, 4.0)))  # during the cluster's start, or among the flights
+        time.sleep(float(rng.uniform(0.0, latest)))  # during the cluster's start (local), or among the flights
         below = _descendants(proc.pid)
         if proc.poll() is not None:  # finished before the signal: the sweep is complete; start it again
             proc.communicate()
@@ -380,8 +389,8 @@ def test_soak_a_sweep_interrupted_by_sigint_sigterm_and_sigkill_ends_with_the_un
     final = python_m_quadctl(*args)
     _, err = final.communicate(timeout=300)
     assert final.returncode == 0, err
-    reference = run_montecarlo(["pid", "ndob-afntsm"], str(scenario_file), 30, 0, P, scheduler="serial", progress=False)
+    reference = run_montecarlo(["pid", "ndob-afntsm"], str(scenario_file), runs, 0, P, scheduler="serial", progress=False)
     same(pd.read_parquet(out / "results.parquet"), reference)
     csv = pd.read_csv(out / "results.csv", keep_default_na=False, na_values=[""])
     np.testing.assert_array_equal(csv.esi_x.to_numpy(), reference.esi_x.to_numpy())
-    assert len(reference) == 60
+    assert len(reference) == 2 * runs

@@ -9,8 +9,10 @@ made it so. Either way this loop drives it and the checks, the record and the fa
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import logging
+import threading
 import time as wallclock
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -21,11 +23,32 @@ import numpy as np
 from quadctl.controllers.base import CompiledController, Controller
 from quadctl.errors import ConfigError, SimulationError
 from quadctl.flight.record import LIMITS, MEASURED_AT, failure_dict, failure_of, record_rows, record_width
-from quadctl.flight.step import PHYSICS_FAILED, StepParts, StepShape, compiled_step, python_loop, python_step
+from quadctl.flight.step import PHYSICS_FAILED, STOPPED, StepParts, StepShape, compiled_step, python_loop, python_step
 from quadctl.layout import pack
 from quadctl.plant.base import Plant, point_torque
 from quadctl.stages.base import Stage
 from quadctl.state import COMMAND_FIELDS, Reference, State
+
+_NEVER = np.zeros(1)  # the stop flag of flights flown outside any stopping() block: never set
+_STOP = threading.local()
+
+
+class FlightStopped(KeyboardInterrupt):
+    """A flight ended by its stop flag (:func:`stopping`), from another thread: not a result."""
+
+
+@contextlib.contextmanager
+def stopping(flag: np.ndarray):
+    """Flights this thread flies inside the block look at ``flag[0]`` every few hundred control steps
+    and raise :class:`FlightStopped` once another thread sets it to 1 (a sweep's threads stopping on
+    Ctrl-C: the compiled loop runs without the GIL, so nothing else could reach it)."""
+    before = getattr(_STOP, "flag", _NEVER)
+    _STOP.flag = flag
+    try:
+        yield flag
+    finally:
+        _STOP.flag = before
+
 
 _new_tuple = tuple.__new__  # _new_tuple(State, values) builds the NamedTuple without its Python-level __new__
 LOG = logging.getLogger("quadctl")
@@ -182,11 +205,13 @@ def run_pipeline(
             loop = python_loop(dataclasses.replace(parts, physics=physics_py), step)
         else:  # the loop's machine code holds the step's: the step itself is never called from Python
             loop = compiled_loop
-            compile_s += _compile_now(loop, (steps, substeps, every, physics_arg, record, scratch, *args))
+            compile_s += _compile_now(loop, (steps, substeps, every, physics_arg, _NEVER, record, scratch, *args))
     began = wallclock.perf_counter()
-    samples, code = loop(steps, substeps, every, physics_arg, record, scratch, *args)
+    samples, code = loop(steps, substeps, every, physics_arg, getattr(_STOP, "flag", _NEVER), record, scratch, *args)
     loop_s = wallclock.perf_counter() - began
     failure = None
+    if code == STOPPED:
+        raise FlightStopped(f"the flight was stopped at control step {samples} of {steps}")
     if code >= PHYSICS_FAILED:
         failure = errors[-1] if errors else plant.physics_error(code - PHYSICS_FAILED)
     elif code:
@@ -217,4 +242,4 @@ def _compile_now(dispatcher: Any, args: tuple) -> float:
     return wallclock.perf_counter() - began
 
 
-__all__ = ["run_pipeline", "LoopOutcome"]
+__all__ = ["run_pipeline", "LoopOutcome", "FlightStopped", "stopping"]

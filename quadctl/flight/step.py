@@ -23,6 +23,7 @@ import importlib.util
 import os
 import sys
 import tempfile
+import threading
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -109,6 +110,8 @@ def step_source(shape: StepShape, *, decorate: str = "") -> str:
 
 #: The code a flight loop adds to a physics kernel's nonzero code.
 PHYSICS_FAILED = 100
+STOPPED = 1000  # the loop's code when its stop flag was set (quadctl.flight.loop.stopping)
+STOP_EVERY = 512  # control steps between two looks at the stop flag (a power of two: a mask, not a division)
 
 
 def _step_args(shape: StepShape) -> list[str]:
@@ -120,15 +123,18 @@ def loop_source(shape: StepShape, *, decorate: str = "") -> str:
     """The source of ``flight_loop``: every control step (``control_step``) on its record row (the
     next row of ``record`` when k is a multiple of ``every``, else ``scratch``), then the physics
     step(s), each held step with its own disturbance row, then the command they applied into the row;
-    returns (control steps flown, 0 or the stopping code)."""
+    returns (control steps flown, 0 or the stopping code). Every :data:`STOP_EVERY` steps it looks at
+    ``stop[0]``: set (by another thread), the flight ends with :data:`STOPPED`."""
     pa = [f"pa{i}" for i in range(shape.plant_arrays)]
     step_args = _step_args(shape)
     lines = [
         *([decorate] if decorate else []),
-        f"def flight_loop(n, substeps, every, physics_arg, record, scratch, {', '.join(step_args[2:])}):",
+        f"def flight_loop(n, substeps, every, physics_arg, stop, record, scratch, {', '.join(step_args[2:])}):",
         f"    pa = ({', '.join(pa)}{',' if len(pa) == 1 else ''})",
         "    rows, left = 0, 0  # rows of record taken; control steps until the next kept one",
         "    for k in range(n):",
+        f"        if (k & {STOP_EVERY - 1}) == 0 and stop[0] != 0.0:",
+        f"            return k, {STOPPED}",
         "        row = scratch",
         "        if left == 0:",
         "            row, rows, left = record[rows], rows + 1, every",
@@ -196,6 +202,7 @@ def python_step(parts: StepParts) -> Any:
 
 
 _COMPILED: dict[tuple[Any, ...], Any] = {}
+_COMPILING = threading.RLock()  # one thread builds a combination's step (its module file, numba's compile)
 
 
 def compiled_step(parts: StepParts) -> tuple[Any, Any | None, bool]:
@@ -207,8 +214,12 @@ def compiled_step(parts: StepParts) -> tuple[Any, Any | None, bool]:
     built = _COMPILED.get(key)
     if built is not None:
         return (*built, False)
-    step, loop, new = _build_compiled(parts)
-    _COMPILED[key] = (step, loop)
+    with _COMPILING:
+        built = _COMPILED.get(key)  # another thread may have built it while this one waited
+        if built is not None:
+            return (*built, False)
+        step, loop, new = _build_compiled(parts)
+        _COMPILED[key] = (step, loop)
     return step, loop, new
 
 
@@ -232,7 +243,7 @@ def _build_compiled(parts: StepParts) -> tuple[Any, Any | None, bool]:
     ns["control_step"] = step
     ns2 = dict(ns)
     exec(compile(loop_source(parts.shape), "<quadctl compiled flight loop>", "exec"), ns2)  # noqa: S102
-    return step, njit(ns2["flight_loop"]), True
+    return step, njit(ns2["flight_loop"], nogil=True), True
 
 
 def _import_path(fn: Any) -> tuple[str, str] | None:
@@ -255,7 +266,7 @@ def _cached_module(shape: StepShape, imports: dict[str, tuple[str, str]], with_l
         header += [f"import {module} as _m{i}", f"{name} = _m{i}.{qualname}"]
     source = "from numba import njit\n" + "\n".join(header) + "\n\n\n" + step_source(shape, decorate="@njit(cache=True)")
     if with_loop:
-        source += "\n\n" + loop_source(shape, decorate="@njit(cache=True)")
+        source += "\n\n" + loop_source(shape, decorate="@njit(cache=True, nogil=True)")  # threads fly at once (montecarlo)
     modules = sorted({m for m, _ in imports.values()})
     digest = hashlib.sha256(source.encode())
     for fingerprint in _source_fingerprints(modules):
@@ -321,4 +332,4 @@ def _cache_folder() -> Path | None:
     return None
 
 
-__all__ = ["StepShape", "StepParts", "step_source", "loop_source", "python_step", "python_loop", "compiled_step", "PHYSICS_FAILED"]
+__all__ = ["StepShape", "StepParts", "step_source", "loop_source", "python_step", "python_loop", "compiled_step", "PHYSICS_FAILED", "STOPPED"]

@@ -61,8 +61,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
     a("--start", default="origin", help="origin (default) or reference")
     a("--physics-dt", type=float, default=None, help="physics step, s (default: 0.009, the paper's)")
     a("--control-dt", type=float, default=None, help="controller period, s, a multiple of the physics step (default: equal)")
-    a("--scheduler", default="local", metavar="ADDRESS", help='"local" (a LocalCluster on every core, the default), "serial", or tcp://host:8786')
-    a("--workers", type=int, default=None, help="LocalCluster worker processes (default: every usable core)")
+    a("--scheduler", default="threads", metavar="ADDRESS",
+      help='"threads" (threads of this process, the compiled flights flying at once; the default), "local" (a dask LocalCluster '
+           'of worker processes), "serial", or tcp://host:8786')  # fmt: skip
+    a("--workers", type=int, default=None, help="threads, or LocalCluster worker processes (default: every usable core)")
     a("--out", default=None, metavar="DIR", help="output directory (default: results/montecarlo-s<scenario>-seed<seed>)")
     a("--no-resume", action="store_true", help="start over even if DIR holds finished flights")
     a("--no-progress", action="store_true", help="no progress bar")

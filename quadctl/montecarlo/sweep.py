@@ -1,5 +1,6 @@
-"""Fly (controller, sample id) pairs on dask.distributed (a LocalCluster, or a cluster at tcp://...)
-or in-process, many flights per task; record each finished batch at once; resume an interrupted sweep.
+"""Fly (controller, sample id) pairs on threads of this process (the default: compiled flights release
+the GIL), on dask.distributed (a LocalCluster, or a cluster at tcp://...) or serially, many flights per
+task; record each finished batch at once; resume an interrupted sweep.
 
 Signals: SIGINT and SIGTERM set a flag and interrupt the main thread; the sweep stops submitting,
 keeps every batch that arrived (each is on disk already), stops the workers it started (killed: their
@@ -26,11 +27,13 @@ from quadctl.montecarlo.sampling import Perturbations, check_fly_options, index
 from quadctl.montecarlo.store import Key, SweepDirectory
 from quadctl.montecarlo.table import SweepJob, error_row, fly_batch, rows_table
 
-SCHEDULERS = ("local", "serial")  # or an address "tcp://host:port"
+SCHEDULERS = ("threads", "local", "serial")  # or an address "tcp://host:port"
 MAX_FLIGHTS = 2_000_000  # the table of a sweep is held in memory: ~1 kB a flight
 WORKERS_PER_CORE = 4  # LocalCluster workers beyond the cores only add memory (~150 MB each) and wait
 CONNECT_TIMEOUT_S = 5.0  # a tcp:// scheduler that does not answer by then is refused
+LOG = logging.getLogger("quadctl")
 BATCH_SECONDS = 0.5  # the work of one task once flight times are known: amortises the per-task cost
+THREAD_STOP_S = 5.0  # the longest wait for a sweep's thread to end its flight once told to stop
 POLL_S = 0.2  # how often the client looks at the signal flag while it waits for results
 
 
@@ -60,8 +63,10 @@ def run_montecarlo(
     """Fly every controller on samples ``0 .. runs-1`` (or ``sample_ids``) and return the table.
 
     ``controllers``: registered names (a list, or one comma-separated string). ``scheduler``: None
-    or "local" starts a dask LocalCluster of ``n_workers`` processes (default: every usable core),
-    one thread each, and stops it at the end; "tcp://host:8786" connects to a running scheduler
+    or "threads" flies on ``n_workers`` threads of this process (default: every usable core): a
+    flight's compiled loop releases the GIL, so they fly at once with nothing to start (a sweep whose
+    flights run a Python loop, which holds the GIL, goes to a LocalCluster instead, with a warning);
+    "local" starts a dask LocalCluster of ``n_workers`` processes, one thread each, and stops it at the end; "tcp://host:8786" connects to a running scheduler
     (the workers must have quadctl installed; the cluster is left running for the next sweep);
     "serial" flies in this process, no dask.
     ``out_dir``: each finished batch of flights is written there at once (parts/*.parquet);
@@ -145,8 +150,13 @@ def _sweep(names, scenario, loaded, ids, seed, p, fly_options, mode, scheduler, 
             bar.update(len(statuses), failed=sum(s != "ok" for s in statuses))
 
         try:
+            if todo and mode == "threads" and not _threads_fly(names, job, stop):  # a loop in Python holds the GIL: processes
+                LOG.warning("some flights of this sweep run their loop in Python (quadctl fly says why); flying on worker processes")
+                mode, starting = "local", _ClusterStart(n_workers or usable_cores(), warm_spec(names, job.scenario_argument, p, seed, fly_options))
             if todo and mode == "serial":
                 _run_serial(todo, job, record, stop)
+            elif todo and mode == "threads":
+                _run_threads(todo, job, n_workers or usable_cores(), record, stop)
             elif todo:
                 _run_dask(todo, job, remote=remote, starting=starting, record=record, stop=stop)
         finally:
@@ -192,12 +202,12 @@ def _controller_list(controllers: str | Sequence[str]) -> list[str]:
 
 
 def _scheduler_mode(scheduler: str | None) -> str:
-    """"local", "serial" or "remote"; an address must name a protocol dask knows and a host:port."""
-    if scheduler is None or scheduler == "local":
-        return "local"
-    if scheduler == "serial":
-        return "serial"
-    expected = '"local", "serial" or an address such as "tcp://host:8786"'
+    """"threads", "local", "serial" or "remote"; an address must name a protocol dask knows and a host:port."""
+    if scheduler is None or scheduler == "threads":
+        return "threads"
+    if scheduler in ("local", "serial"):
+        return scheduler
+    expected = '"threads", "local", "serial" or an address such as "tcp://host:8786"'
     require(isinstance(scheduler, str) and "://" in scheduler, "scheduler", expected, scheduler)
     from distributed.comm.registry import backends
 
@@ -258,6 +268,94 @@ def _run_serial(todo: list[Key], job: SweepJob, record: Callable, stop: _Stop) -
     finally:
         if buffer:
             record(rows_table(buffer))
+
+
+def _threads_fly(names: list[str], job: SweepJob, stop: _Stop) -> bool:
+    """Fly a 0.2 s flight of sample 0 of each controller here (its compiled step loaded, or compiled,
+    before any thread flies); whether every one ran as one compiled loop, which releases the GIL."""
+    from quadctl.montecarlo.table import warm_flight
+
+    whole = True
+    for name in names:
+        stop.check()
+        whole &= warm_flight(name, job)
+    return whole
+
+
+def _run_threads(todo: list[Key], job: SweepJob, workers: int, record: Callable, stop: _Stop) -> None:
+    """Fly on ``workers`` threads of this process: each flight's compiled loop runs without the GIL
+    (``nogil``), so the threads fly at once, with no worker processes to start, warm or feed. A thread
+    takes about :data:`BATCH_SECONDS` of flights at a time (:class:`_BatchSizer`); this thread records
+    each batch as it arrives. On a signal the threads stop before their next flight; a batch finished
+    by then is recorded, and the flights in progress end within a few hundred control steps
+    (:func:`quadctl.flight.loop.stopping`), so no thread is left flying when the process exits."""
+    import queue
+
+    import numpy as np
+
+    from quadctl.flight.loop import FlightStopped, stopping
+    from quadctl.montecarlo.table import flight_row
+
+    pending, lock, halt, done = deque(todo), threading.Lock(), threading.Event(), queue.SimpleQueue()
+    flag = np.zeros(1)  # set: every flight of this sweep in progress stops
+    sizer = _BatchSizer(workers)
+
+    def fly_batches() -> None:
+        try:
+            with stopping(flag):
+                _fly_batches()
+        except FlightStopped:
+            pass
+        except BaseException as exc:  # noqa: BLE001  flight_row never raises for a flight: anything else ends the sweep
+            done.put(exc)
+        finally:
+            done.put(None)
+
+    def _fly_batches() -> None:
+        while not halt.is_set():
+            with lock:
+                chunk = [pending.popleft() for _ in range(sizer.next(len(pending)))] if pending else []
+            if not chunk:
+                return
+            rows = []
+            for c, i in chunk:
+                if halt.is_set():
+                    break
+                rows.append(flight_row(c, job.scenario, job.perturbations, job.seed, i, job.fly_options))
+            done.put(rows)
+
+    threads = [threading.Thread(target=fly_batches, name=f"quadctl-flights-{k}", daemon=True) for k in range(min(workers, len(todo)))]
+    for t in threads:
+        t.start()
+    running = len(threads)
+    try:
+        while running:
+            stop.check()
+            try:
+                item = done.get(timeout=POLL_S)
+            except queue.Empty:
+                continue
+            if item is None:
+                running -= 1
+            elif isinstance(item, BaseException):
+                raise item
+            elif item:
+                table = rows_table(item)
+                with lock:
+                    sizer.observe(table)
+                record(table)
+    finally:
+        halt.set()
+        flag[0] = 1.0
+        for t in threads:  # each ends within STOP_EVERY control steps of the flight it is in
+            t.join(timeout=THREAD_STOP_S)
+        while True:  # batches that finished while this thread was stopping are kept too
+            try:
+                item = done.get_nowait()
+            except queue.Empty:
+                break
+            if isinstance(item, list) and item:
+                record(rows_table(item))
 
 
 def _run_dask(todo: list[Key], job: SweepJob, *, remote, starting: _ClusterStart | None, record: Callable, stop: _Stop) -> None:

@@ -93,6 +93,20 @@ def fly_batch(job: SweepJob, keys: Sequence[tuple[str, int]]):
     return rows_table([flight_row(c, job.scenario, job.perturbations, job.seed, i, job.fly_options) for c, i in keys])
 
 
+def warm_flight(controller: str, job: SweepJob) -> bool:
+    """A 0.2 s flight of sample 0 of ``controller`` with the sweep's options: loads its compiled step
+    (from numba's cache, or compiles it) before a sweep's threads or workers fly. Whether it ran as one
+    compiled loop (``info["loop"]["whole_flight"]``): then its loop releases the GIL."""
+    short = dataclasses.replace(job.scenario, duration=min(0.2, job.scenario.duration), transient=0.0)
+    options = dict(job.fly_options)
+    try:
+        sample = draw_sample(job.perturbations, job.seed, 0, options.get("vehicle", "paper"))
+        result = fly(controller, short, **sample_fly_arguments(job.perturbations, sample), **options)
+    except Exception:  # noqa: BLE001  the sweep's own flights report what is wrong, one row each
+        return True
+    return bool(result.info["loop"]["whole_flight"])
+
+
 def flight_row(
     controller: str,
     scenario: Any,

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import copy
 import math
+import threading
 from collections import OrderedDict
 
 import mujoco
@@ -145,6 +146,7 @@ def _applied(a, out):
 
 _MODELS: OrderedDict[tuple, tuple[mujoco.MjModel, VehicleParams]] = OrderedDict()
 _MODELS_KEPT = 8
+_MODELS_LOCK = threading.Lock()  # a sweep's threads fly at once (quadctl.montecarlo)
 
 
 def compiled_model(variant: str, params: VehicleParams | None, timestep: float) -> tuple[mujoco.MjModel, VehicleParams]:
@@ -154,13 +156,16 @@ def compiled_model(variant: str, params: VehicleParams | None, timestep: float) 
     (controllers compared, a figure's flights); a Monte Carlo draw of a new vehicle compiles its own."""
     path = model_path(variant, params.name) if params is not None else model_path(variant)
     key = (variant, str(path), path.stat().st_mtime_ns, params, float(timestep))
-    built = _MODELS.get(key)
+    with _MODELS_LOCK:
+        built = _MODELS.get(key)
+        if built is not None:
+            _MODELS.move_to_end(key)
     if built is None:
-        built = _MODELS[key] = build_model(variant, params=params, timestep=timestep)
-        while len(_MODELS) > _MODELS_KEPT:
-            _MODELS.popitem(last=False)
-    else:
-        _MODELS.move_to_end(key)
+        built = build_model(variant, params=params, timestep=timestep)  # outside the lock: threads compile at once
+        with _MODELS_LOCK:
+            _MODELS[key] = built
+            while len(_MODELS) > _MODELS_KEPT:
+                _MODELS.popitem(last=False)
     model, read = built
     return copy.copy(model), read
 

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import threading
+from collections import OrderedDict
 from dataclasses import dataclass
 from typing import Any
 
@@ -86,3 +88,53 @@ class Scenario:
         """The intervals the ESI integrates over: each stage minus its first ``transient`` seconds."""
         bounds = list(self.stages) + [self.duration]
         return [(a + self.transient, b) for a, b in zip(bounds, bounds[1:]) if a + self.transient < b]
+
+
+@dataclass(frozen=True)
+class FlightTables:
+    """A scenario on a flight's time grids: control times, the reference there (:meth:`Scenario.reference`),
+    physics times and the disturbances there (:meth:`Scenario.disturbances`). Read-only: flights share
+    them (:func:`flight_tables`), and a result's references and disturbances are views of them."""
+
+    t_control: np.ndarray
+    reference: np.ndarray
+    t_physics: np.ndarray
+    disturbances: np.ndarray
+
+
+_TABLES: OrderedDict[tuple, tuple[Scenario, FlightTables]] = OrderedDict()
+_TABLES_KEPT = 4  # a session flies few scenarios on few grids (controllers compared, a sweep's samples)
+_TABLES_MAX_ROWS = 200_000  # longer flights are evaluated each time (a kept table would pin tens of MB)
+_TABLES_LOCK = threading.Lock()
+
+
+def _read_only(a: np.ndarray) -> np.ndarray:
+    a.flags.writeable = False
+    return a
+
+
+def flight_tables(scenario: Scenario, steps: int, control_dt: float, substeps: int, physics_dt: float, time_shift: float = 0.0) -> FlightTables:
+    """The scenario's tables for ``steps`` control steps of ``control_dt`` (``substeps`` physics steps of
+    ``physics_dt`` each), the disturbances played as d(t + ``time_shift``). The last few are kept (keyed
+    on the scenario object, which is immutable): every flight of a comparison or of a sweep's samples
+    evaluates the same signals on the same grid, a millisecond or two of libm a flight."""
+    key = (id(scenario), steps, float(control_dt), substeps, float(physics_dt), float(time_shift))
+    with _TABLES_LOCK:
+        kept = _TABLES.get(key)
+        if kept is not None and kept[0] is scenario:
+            _TABLES.move_to_end(key)
+            return kept[1]
+    t_control = np.arange(steps) * control_dt
+    t_physics = t_control if substeps == 1 and control_dt == physics_dt else np.arange(steps * substeps) * physics_dt
+    tables = FlightTables(
+        _read_only(t_control),
+        _read_only(scenario.reference(t_control)),
+        t_physics if t_physics is t_control else _read_only(t_physics),
+        _read_only(scenario.disturbances(t_physics + time_shift if time_shift else t_physics)),
+    )
+    if steps * substeps <= _TABLES_MAX_ROWS:
+        with _TABLES_LOCK:
+            _TABLES[key] = (scenario, tables)  # the scenario kept with its tables: its id is not reused meanwhile
+            while len(_TABLES) > _TABLES_KEPT:
+                _TABLES.popitem(last=False)
+    return tables
