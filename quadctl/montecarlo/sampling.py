@@ -220,11 +220,13 @@ def draw_sample(perturbations: Perturbations, seed: int, sample_id: int, vehicle
 
 def sample_stages(perturbations: Perturbations, sample: Mapping[str, Any]) -> list[Any]:
     """The wind of a drawn ``sample`` as a flight stage (none when the sample has no wind)."""
+    speed, direction = float(sample["wind_speed"]), float(sample["wind_direction"])
+    if speed <= 0.0 and float(sample["turbulence_w20"]) <= 0.0 and float(sample["gust_amplitude"]) <= 0.0:
+        return []  # no wind: nothing to import (quadctl.wind's Dryden filters import scipy.linalg)
     from quadctl.stages.environment import wind_stage
     from quadctl.wind import ConstantWind, DiscreteGust, DrydenTurbulence
 
     p, models = perturbations, []
-    speed, direction = float(sample["wind_speed"]), float(sample["wind_direction"])
     if speed > 0.0:
         models.append(ConstantWind((speed * math.cos(direction), speed * math.sin(direction), 0.0)))
     if float(sample["turbulence_w20"]) > 0.0:

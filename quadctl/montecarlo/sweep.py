@@ -120,8 +120,6 @@ def run_montecarlo(
 def _sweep(names, scenario, loaded, ids, seed, p, fly_options, mode, scheduler, n_workers, out_dir, resume, progress, stop: _Stop, progress_bar: list):
     from quadctl.montecarlo.fingerprint import controller_record, sweep_definition
 
-    from quadctl.montecarlo.warm import warm_spec
-
     remote = _connect_remote(scheduler) if mode == "remote" else None  # a scheduler that does not answer: refused now
     starting = None
     store = None
@@ -138,7 +136,7 @@ def _sweep(names, scenario, loaded, ids, seed, p, fly_options, mode, scheduler, 
         job = SweepJob(loaded, p, seed, dict(fly_options), scenario if isinstance(scenario, str) else None)
         batches: list[Any] = [rows_table(kept.values())] if kept else []
         if todo and mode == "local":  # starts while the progress bar and the rest are set up
-            starting = _ClusterStart(n_workers or usable_cores(), warm_spec(names, job.scenario_argument, p, seed, fly_options))
+            starting = _start_local(n_workers, names, job)
         bar = _Progress(len(wanted), initial=len(kept), failures=sum(r["status"] != "ok" for r in kept.values()), enabled=progress)
         progress_bar.append(bar)
 
@@ -152,7 +150,7 @@ def _sweep(names, scenario, loaded, ids, seed, p, fly_options, mode, scheduler, 
         try:
             if todo and mode == "threads" and not _threads_fly(names, job, stop):  # a loop in Python holds the GIL: processes
                 LOG.warning("some flights of this sweep run their loop in Python (quadctl fly says why); flying on worker processes")
-                mode, starting = "local", _ClusterStart(n_workers or usable_cores(), warm_spec(names, job.scenario_argument, p, seed, fly_options))
+                mode, starting = "local", _start_local(n_workers, names, job)
             if todo and mode == "serial":
                 _run_serial(todo, job, record, stop)
             elif todo and mode == "threads":
@@ -268,6 +266,14 @@ def _run_serial(todo: list[Key], job: SweepJob, record: Callable, stop: _Stop) -
     finally:
         if buffer:
             record(rows_table(buffer))
+
+
+def _start_local(n_workers: int | None, names: list[str], job: SweepJob) -> _ClusterStart:
+    """A LocalCluster starting in the background, its fork server warmed with the sweep's flights
+    (quadctl.montecarlo.warm imports dask: only a sweep on processes imports it)."""
+    from quadctl.montecarlo.warm import warm_spec
+
+    return _ClusterStart(n_workers or usable_cores(), warm_spec(names, job.scenario_argument, job.perturbations, job.seed, job.fly_options))
 
 
 def _threads_fly(names: list[str], job: SweepJob, stop: _Stop) -> bool:

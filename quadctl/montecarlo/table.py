@@ -70,7 +70,8 @@ def metric_columns(result: FlightResult) -> dict[str, float]:
 def error_row(controller: str, scenario: Any, seed: int, sample_id: int, message: str = "") -> dict[str, Any]:
     """The row of a flight that raised (or was never flown): status "error", everything else NaN."""
     row: dict[str, Any] = {c: math.nan for c in COLUMNS}
-    row.update(controller=controller, scenario=getattr(scenario, "name", str(scenario)), sample_id=sample_id, seed=seed, flight_seed=-1)
+    name = scenario.name if hasattr(scenario, "name") else str(scenario)  # not getattr's default: a Scenario's repr is long
+    row.update(controller=controller, scenario=name, sample_id=sample_id, seed=seed, flight_seed=-1)
     row.update(status="error", failure_quantity="", message=message)
     return row
 
