@@ -382,7 +382,7 @@ def test_quadctl_fly_sample_prints_the_row_of_the_sweep(serial_table, capsys):
         (["montecarlo", "--attitude-offset", "2"], "attitude_offset must be in [0, pi/2) rad, got 2.0"),
         (["montecarlo", "--sensor-noise", "0.1,0.2"], "sensor_noise must be a SensorNoise, a mapping or 4 values"),
         (["montecarlo", "--sensor-noise", "rate=-1"], "sensor_noise.rate must be >= 0 and finite, got -1.0"),
-        (["montecarlo", "--scheduler", "everywhere"], "scheduler must be \"local\", \"serial\" or an address"),
+        (["montecarlo", "--scheduler", "everywhere"], "scheduler must be \"threads\", \"local\", \"serial\" or an address"),
         (["montecarlo", "--workers", "0"], "n_workers must be an integer >= 1, got 0"),
         (["montecarlo", "--workers", "100000"], "n_workers must be <= "),
         (["fly", "--sample", "-1"], "--sample must be an integer >= 0, got -1"),
