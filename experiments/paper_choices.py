@@ -1,7 +1,9 @@
 """Ablations behind docs/paper-notes.md: each choice the paper leaves open, flown both ways.
 
-Run: python experiments/paper_choices.py [--out results/paper_choices.md]
+Run: python experiments/paper_choices.py [--out results/paper_choices.md] [--only STUDY ...] [--gusts]
 NDOB-AFNTSM on the MuJoCo plant, 30% inertia variation (seed 0), start at the origin unless varied.
+``--gusts``: the compensator forms on scenarios/figure-eight-gusts.toml (docs/paper-notes.md #8): each loop's
+form swapped, then the y ESI of each form under tiny perturbations (seeds, start offsets, control period).
 """
 
 from __future__ import annotations
@@ -56,12 +58,58 @@ def job(scenario: str, options: dict) -> dict:
     return dict(controller="ndob-afntsm", scenario=scenario, gains=gains, **options)
 
 
+GUSTS = Path(__file__).resolve().parent.parent / "scenarios" / "figure-eight-gusts.toml"
+#: figure-eight-gusts perturbed by far less than any physical tolerance: the seed's vehicle, 0.1-1 mm of start, the control period
+PERTURBATIONS = [
+    ("seed 0 (default)", {}), *((f"seed {k}", {"seed": k}) for k in range(1, 5)),
+    ("x0 + 0.1 mm", {"start_offset": (1e-4, 0, 0, 0, 0, 0)}), ("y0 + 1 mm", {"start_offset": (0, 1e-3, 0, 0, 0, 0)}),
+    ("y0 - 1 mm", {"start_offset": (0, -1e-3, 0, 0, 0, 0)}), ("z0 + 1 mm", {"start_offset": (0, 0, 1e-3, 0, 0, 0)}),
+    ("physics and control 0.0045 s", {"physics_dt": 0.0045}),
+]
+GUST_FORMS = ("printed", "continuous", "proof")
+
+
+def gusts_study(processes: int | None = None) -> str:
+    """The two tables of docs/paper-notes.md #8 (figure-eight-gusts): y ESI per (position form, attitude form),
+    and per form under each of PERTURBATIONS with the median."""
+    import statistics
+
+    from quadctl.scenarios.files import load_scenario_file
+
+    scenario = load_scenario_file(GUSTS)
+    pairs = [(a, b) for a in GUST_FORMS for b in ("printed", "continuous")]
+    swap = fly_many([dict(controller="ndob-afntsm", scenario=scenario, set_gains={"compensator_form": a, "compensator_form_attitude": b}) for a, b in pairs], processes=processes)
+    lines = ["| position loop form | attitude loop form | ESI x | ESI y | ESI z |", "|---|---|---|---|---|"]
+    for (a, b), r in zip(pairs, swap):
+        m = r.metrics()
+        lines.append(f"| {a} | {b} | {m.esi['x']:.4f} | {m.esi['y']:.4f} | {m.esi['z']:.4f} |")
+    jobs = [dict(controller="ndob-afntsm", scenario=scenario, set_gains={"compensator_form": f}, **opts) for f in GUST_FORMS for _, opts in PERTURBATIONS]
+    ys = iter(r.metrics().esi["y"] for r in fly_many(jobs, processes=processes))
+    table = {f: [next(ys) for _ in PERTURBATIONS] for f in GUST_FORMS}
+    lines += ["", "| flight | " + " | ".join(f"ESI y, {f}" for f in GUST_FORMS) + " |", "|---|" + "---|" * len(GUST_FORMS)]
+    for i, (label, _) in enumerate(PERTURBATIONS):
+        lines.append(f"| {label} | " + " | ".join(f"{table[f][i]:.3f}" for f in GUST_FORMS) + " |")
+    lines.append("| median | " + " | ".join(f"{statistics.median(table[f]):.3f}" for f in GUST_FORMS) + " |")
+    return "\n".join(lines) + "\n"
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--out", type=Path, default=Path("results/paper_choices.md"))
+    ap.add_argument("--only", nargs="+", choices=list(CASES), help="fly only these studies")
+    ap.add_argument("--processes", type=int, default=None, help="flights at once (default: every core)")
+    ap.add_argument("--gusts", action="store_true", help="fly the figure-eight-gusts study of paper-notes #8 instead")
     args = ap.parse_args()
+    if args.gusts:
+        text = gusts_study(args.processes)
+        args.out.parent.mkdir(parents=True, exist_ok=True)
+        args.out.write_text(text)
+        print(text)
+        return
     rows, jobs = [], []
     for study, cases in CASES.items():
+        if args.only and study not in args.only:
+            continue
         for label, options in cases:
             for scenario in ("1", "2"):
                 rows.append((study, label, scenario))

@@ -241,3 +241,49 @@ def test_open_loop_replay_eq6_against_the_rigid_body():
     kinematic = np.sin(body_angles[:, 0]) * body[:, 1] - math.sin(s[3]) * s[10]
     assert np.abs(gap).max() > 0.02  # the yaw gap is real ...
     check("replay: |psi' gap - kinematic term|", np.abs(gap - kinematic).max(), 2e-4)  # ... and it is this term
+
+
+# --- figure-eight-gusts: the compensator's capture in deep, long saturation (docs/paper-notes.md #8) -----
+# A turbulence gust holds u_y at its 2 m/s^2 limit from 11.9 s to 17 s. The default flight's own sigma_y and
+# delta_y, replayed through both forms from 11 s to 18 s: the continuous form is the flown delta_hat_y
+# (bit for bit), and the printed form on the same inputs stays within 0.003 of it over the first second of
+# the saturation (measured 0.0027, while delta_hat_y reaches -1.12) and within 0.036 wherever |delta| >= w;
+# the two part only on the exit step through 0 < |delta| < w (0.15 at 16.97 s: the printed ratio term at
+# |delta| = 0.06, the discontinuity the continuous form removes). The y ESI gap of this scenario (printed
+# 0.135, continuous 3.69) is not the position loop's capture: it is decided by the attitude loop's form,
+# and it is one branch of a chaotic flight (0.1 mm of start moves the printed form to 1.98): paper-notes #8.
+GUSTS_FILE = "figure-eight-gusts.toml"
+ONSET_CAPTURE, DEEP_CAPTURE = 0.01, 0.1
+
+
+def test_continuous_compensator_captures_like_the_printed_one_in_figure_eight_gusts():
+    from pathlib import Path
+
+    from quadctl.controllers.compensator import SaturationCompensator
+    from quadctl.controllers.ndob_afntsm import NdobAfntsmGains
+    from quadctl.scenarios.files import load_scenario_file
+
+    scenario = load_scenario_file(Path(__file__).resolve().parent.parent / "scenarios" / GUSTS_FILE)
+    r = fly("ndob-afntsm", scenario)
+    assert r.ok
+    g = NdobAfntsmGains()
+    w = g.compensator_width * g.loop.virtual_limits.uy_max
+    sigma, delta, flown = r.signal("sigma_y"), r.signal("delta_y"), r.signal("delta_hat_y")
+    k0, k1 = (int(np.searchsorted(r.time, t)) for t in (11.0, 18.0))
+    forms = {f: SaturationCompensator(g.compensator_rate, g.compensator_threshold, f, w) for f in ("printed", "continuous")}
+    replay = {f: np.empty(k1 - k0) for f in forms}
+    for f, comp in forms.items():
+        comp.value = flown[k0 - 1]  # the signal is delta_hat after the step's advance
+        for j, k in enumerate(range(k0, k1)):
+            comp.advance(sigma[k], delta[k], r.dt)  # p(h) = 1 on the position axes
+            replay[f][j] = comp.value
+    check("figure-eight-gusts: |continuous replay - flown delta_hat_y|", np.abs(replay["continuous"] - flown[k0:k1]).max(), 1e-12)
+    saturated = np.abs(delta[k0:k1]) > 0.0
+    t = r.time[k0:k1]
+    onset = t[np.argmax(saturated)]
+    assert 11.5 < onset < 12.5 and saturated.sum() * r.dt > 4.0  # a deep, long saturation
+    gap = np.abs(replay["printed"] - replay["continuous"])
+    first_second = (t >= onset) & (t < onset + 1.0)
+    assert np.abs(replay["printed"][first_second]).max() > 1.0  # there is a large error to capture
+    check("figure-eight-gusts onset (1 s): |printed - continuous| delta_hat_y", gap[first_second].max(), ONSET_CAPTURE)
+    check("figure-eight-gusts |delta| >= w: |printed - continuous| delta_hat_y", gap[np.abs(delta[k0:k1]) >= w].max(), DEEP_CAPTURE)

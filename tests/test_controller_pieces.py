@@ -603,3 +603,24 @@ def test_continuous_compensator_under_steady_saturation_is_the_printed_fixed_poi
     exact = -3.0 / (C_BAR + 0.5 * 9.0 / (9.0 + WIDTH**2))
     assert comp.value == pytest.approx(exact, rel=1e-10)
     check("continuous fixed point vs printed delta/(c+1/2)", abs(comp.value - (-3.0 / 2.5)) / 1.2, 0.5 * WIDTH**2 / 9.0 / 2.5)
+
+
+def test_continuous_compensator_keeps_the_printed_capture_at_saturation_onset():
+    """The onset of figure-eight-gusts' y saturation (docs/paper-notes.md #8), synthetic: delta ramps from 0
+    to -2 m/s^2 at -0.03 per 0.009 s step (the flight's -3.3 m/s^3), p sigma from -0.1 to -0.5, held 2.7 s,
+    then the saturation ends (delta = 0). The continuous form's gate and delta^2 + w^2 act only while
+    |delta| < w, i.e. for the first 3 steps: delta_hat stays within 2e-3 (measured 1.45e-3, at the 2nd-3rd
+    step) of the printed form's over the whole 3.6 s, while |delta_hat| grows to 0.9. The printed capture
+    is kept; what the two forms do not share is only the exit through 0 < |delta| < w (replayed on the
+    flight itself in tests/test_closed_loop.py)."""
+    dt = 0.009
+    printed, continuous = SaturationCompensator(C_BAR, DELTA_R, "printed", WIDTH), SaturationCompensator(C_BAR, DELTA_R, "continuous", WIDTH)
+    worst, peak = 0.0, 0.0
+    for k in range(400):
+        delta = -min(2.0, 0.03 * k) if k < 300 else 0.0
+        p_sigma = -0.1 - 0.4 * min(1.0, k * dt / 1.5)
+        printed.advance(p_sigma, delta, dt)
+        continuous.advance(p_sigma, delta, dt)
+        worst, peak = max(worst, abs(printed.value - continuous.value)), max(peak, abs(printed.value))
+    assert peak > 0.85  # the compensator did capture a large saturation error
+    check("onset capture: |continuous - printed| delta_hat", worst, 2e-3)

@@ -101,6 +101,7 @@ BAD_GAINS = [
     ({"alpha_position": (0.0, 2.5, 2.5)}, "alpha_position[x]"),
     ({"beta_attitude": (1.0, 1.0, -1.0)}, "beta_attitude[psi]"),
     ({"compensator_threshold": 0.0}, "compensator_threshold"),
+    ({"compensator_form_attitude": "sign"}, "compensator_form_attitude"),
 ]
 
 
@@ -159,10 +160,10 @@ class HandNdobAfntsm:
     def sw(self, s: float) -> float:
         return sgn(s) if self.g.switching == "sign" else math.tanh(s / self.g.boundary_layer)
 
-    def comp(self, x: float, p_sigma: float, delta: float, limit: float) -> float:
+    def comp(self, x: float, p_sigma: float, delta: float, limit: float, form: str) -> float:
         """eq. (15) over one step with frozen coefficients (exact solution of the linear ODE)."""
         g = self.g
-        if g.compensator_form == "continuous":  # docs/paper-notes.md #8, w a fraction of the input's limit
+        if form == "continuous":  # docs/paper-notes.md #8, w a fraction of the input's limit
             w = g.compensator_width * limit
             gate = min(1.0, max(abs(delta), abs(x) - g.compensator_threshold) / w)
             if gate <= 0.0:
@@ -175,7 +176,7 @@ class HandNdobAfntsm:
         if delta == 0.0:
             a = g.compensator_rate
         else:
-            d = abs(delta) if g.compensator_form == "printed" else max(abs(x), g.compensator_threshold)
+            d = abs(delta) if form == "printed" else max(abs(x), g.compensator_threshold)
             a = g.compensator_rate + (abs(p_sigma * delta) + 0.5 * delta**2) / d**2
         e = math.exp(-a * self.dt)
         return x * e + (p_sigma + delta) / a * (1.0 - e)
@@ -237,7 +238,7 @@ class HandNdobAfntsm:
             self.rho[i] += dt * (-eps * self.rho[i] - eps * (eps * v[i] + a_model))  # eq. (18)
             if abs(sig_p[i]) >= g.dead_zone:
                 self.Lp[i] += dt * g.mu_position[i] * abs(sig_p[i])  # eq. (34)
-            self.dh_p[i] = self.comp(self.dh_p[i], sig_p[i], delta_p[i], (2.0, 2.0, 7.0)[i])  # eq. (15), p(h) = 1
+            self.dh_p[i] = self.comp(self.dh_p[i], sig_p[i], delta_p[i], (2.0, 2.0, 7.0)[i], self.g.compensator_form)  # eq. (15), p(h) = 1
         angles, rates = (s.phi, s.theta, s.psi), (s.dphi, s.dtheta, s.dpsi)
         for i in range(3):
             if abs(sig_a[i]) >= g.dead_zone:
@@ -245,7 +246,7 @@ class HandNdobAfntsm:
                 self.La[i][0] += dt * mu[0] * abs(sig_a[i])  # eq. (57)
                 self.La[i][1] += dt * mu[1] * abs(sig_a[i]) * abs(angles[i])  # eq. (58)
                 self.La[i][2] += dt * mu[2] * abs(sig_a[i]) * abs(rates[i])  # eq. (59)
-            self.dh_a[i] = self.comp(self.dh_a[i], sig_a[i] / self.p.inertia[i], delta_a[i], 1.0)  # p(h) = w = 1/J
+            self.dh_a[i] = self.comp(self.dh_a[i], sig_a[i] / self.p.inertia[i], delta_a[i], 1.0, self.g.compensator_form_attitude or self.g.compensator_form)  # p(h) = w = 1/J
 
 
 def _states_and_refs(n: int, seed: int):
@@ -263,9 +264,12 @@ def _states_and_refs(n: int, seed: int):
 
 
 @pytest.mark.parametrize("switching", ["sign", "tanh"])
-@pytest.mark.parametrize("form, observer_input", [("continuous", "measured"), ("continuous", "commanded"), ("printed", "measured"), ("proof", "measured")])
-def test_update_matches_eqs_35_and_60_by_hand(switching, form, observer_input):
-    gains = NdobAfntsmGains(switching=switching, boundary_layer=0.5, compensator_form=form, observer_input=observer_input)
+@pytest.mark.parametrize(
+    "form, form_attitude, observer_input",
+    [("continuous", "", "measured"), ("continuous", "", "commanded"), ("printed", "", "measured"), ("proof", "", "measured"), ("continuous", "printed", "measured"), ("printed", "continuous", "measured")],
+)
+def test_update_matches_eqs_35_and_60_by_hand(switching, form, form_attitude, observer_input):
+    gains = NdobAfntsmGains(switching=switching, boundary_layer=0.5, compensator_form=form, compensator_form_attitude=form_attitude, observer_input=observer_input)
     ctrl = make_controller("ndob-afntsm", params=P, dt=DT, gains=gains)
     hand = HandNdobAfntsm(gains, P, DT)
     names = ctrl.signal_names

@@ -56,6 +56,9 @@ class NdobAfntsmGains:
     # "continuous" (default): eq. (15) made continuous at delta -> 0 (docs/paper-notes.md #8); "printed":
     # |delta|^2 as eq. (15) prints it; "proof": |delta_hat|^2 of eq. (40)
     compensator_form: str = "continuous"
+    # the attitude loop's form (eq. (60)), "" = compensator_form; on figure-eight-gusts it, not the position
+    # loop's, decides the y ESI (docs/paper-notes.md #8)
+    compensator_form_attitude: str = ""
     compensator_width: float = 0.05  # the continuous form's delta scale w, as a fraction of each input's limit
     # What the NDOB's p(h)U of eq. (18) is fed: "measured" = eq. (7) at the measured attitude with the
     # applied U1 (what the position dynamics (11) receive), or "commanded" = the saturated virtual input
@@ -93,6 +96,8 @@ class NdobAfntsmGains:
         require(self.compensator_rate > 0.5, "compensator_rate (c_bar)", "> 1/2 (eq. (44))", self.compensator_rate)
         require_positive("compensator_threshold", self.compensator_threshold)
         require(self.compensator_form in FORM_CODES, "compensator_form", f"one of {', '.join(FORM_CODES)}", self.compensator_form)
+        if self.compensator_form_attitude:
+            require(self.compensator_form_attitude in FORM_CODES, "compensator_form_attitude", f"one of {', '.join(FORM_CODES)} (or empty: compensator_form)", self.compensator_form_attitude)
         require(0.0 < self.compensator_width <= 1.0, "compensator_width", "in (0, 1] (a fraction of the input limit)", self.compensator_width)
         require(self.observer_input in OBSERVER_INPUTS, "observer_input", f"one of {', '.join(OBSERVER_INPUTS)}", self.observer_input)
         require_positive("dead_zone", self.dead_zone)
@@ -126,7 +131,7 @@ M = memory_layout("NdobAfntsmMemory", SIGNALS, (*per_axis("rho", AXES_POS), *per
 P = params_layout(
     "NdobAfntsmParams",
     (
-        "eps", "c_bar", "delta_r", "form", "observer_commanded", "dead_zone", "smooth", "inv_width", "ratio", "q1", "q2", "q3",
+        "eps", "c_bar", "delta_r", "form", "form_attitude", "observer_commanded", "dead_zone", "smooth", "inv_width", "ratio", "q1", "q2", "q3",
         *(f"{name}_{a}" for name in ("alpha", "beta", "power", "beta_power", "power_less_one", "drag", "lambda1", "lambda2", "b", "eta", "mu", "width") for a in AXES_POS),
         *(f"{name}_{a}" for name in ("alpha", "beta", "power", "beta_power", "power_less_one", "inertia", "drag", "varphi", "eta", "mu0", "mu1", "mu2", "width") for a in AXES_ATT),
     ),
@@ -188,7 +193,7 @@ def _attitude_advance(m, p, i, angle, rate, torque):
     m[j + 1] = dead_zone_adapt(m[j + 1], s, abs(angle), p[P.mu1_phi + i], dz, dt)  # eq. (58)
     m[j + 2] = dead_zone_adapt(m[j + 2], s, abs(rate), p[P.mu2_phi + i], dz, dt)  # eq. (59)
     w_inv = p[P.inertia_phi + i]  # p(h) = w = 1/J
-    m[M.delta_hat_phi + i] = compensator_advance(m[M.delta_hat_phi + i], s / w_inv, delta, p[P.c_bar], p[P.delta_r], p[P.form], p[P.width_phi + i], dt)
+    m[M.delta_hat_phi + i] = compensator_advance(m[M.delta_hat_phi + i], s / w_inv, delta, p[P.c_bar], p[P.delta_r], p[P.form_attitude], p[P.width_phi + i], dt)
 
 
 @njit(cache=True)
@@ -222,7 +227,7 @@ def _gain_slots(g: NdobAfntsmGains, params: VehicleParams) -> dict[str, float]:
     jxx, jyy, jzz = params.inertia
     values = dict(
         eps=g.observer_bandwidth, c_bar=g.compensator_rate, delta_r=g.compensator_threshold,
-        form=FORM_CODES[g.compensator_form], observer_commanded=OBSERVER_INPUTS[g.observer_input],
+        form=FORM_CODES[g.compensator_form], form_attitude=FORM_CODES[g.compensator_form_attitude or g.compensator_form], observer_commanded=OBSERVER_INPUTS[g.observer_input],
         dead_zone=g.dead_zone, smooth=switch.smooth, inv_width=switch.inv_width, ratio=g.m / g.n,
         q1=(jyy - jzz) / jxx, q2=(jzz - jxx) / jyy, q3=(jxx - jyy) / jzz,  # eq. (11)
     )  # fmt: skip
