@@ -37,6 +37,12 @@ CASES = {
         (f"tanh(s/{bl:g}), eps {eps:g}, {inp}", {"gains_overrides": {"boundary_layer": bl, "observer_bandwidth": eps, "observer_input": inp}})
         for bl in (1.0, 0.3, 0.1) for eps in (5.0, 20.0) for inp in ("measured", "commanded")
     ],
+    # its refinement around the best of the first, from which quadctl.reproduce.PAPER_MATCHED was picked
+    "readings, refined": [
+        (f"tanh(s/{bl:g}), eps {eps:g}, {inp}", {"gains_overrides": {"boundary_layer": bl, "observer_bandwidth": eps, "observer_input": inp}})
+        for bl, eps, inp in [*((bl, eps, inp) for bl in (0.5, 0.3, 0.2) for eps in (10.0, 50.0) for inp in ("measured", "commanded")),
+                             *((bl, eps, "commanded") for bl in (0.4, 0.3, 0.25) for eps in (7.0, 10.0, 14.0) if (bl, eps) != (0.3, 10.0))]
+    ],
     "start state": [
         ("origin (default)", {}),
         ("reference", {"start": "reference"}),
@@ -114,12 +120,20 @@ def main() -> None:
             for scenario in ("1", "2"):
                 rows.append((study, label, scenario))
                 jobs.append(job(scenario, options))
-    results = fly_many(jobs)
+    results = fly_many(jobs, processes=args.processes)
     lines = ["| study | case | scen | status | " + " | ".join(f"ESI {s}" for s in ESI_STATES) + " | IAU u2 | IAU u3 | IAU u4 | IADU u2 | IADU u3 | IADU u4 | sat % |", "|" + "---|" * 17]
     for (study, label, scenario), r in zip(rows, results):
         m = r.metrics()
         cells = [f"{m.esi[s]:.4f}" for s in ESI_STATES] + [f"{m.iau[u]:.3f}" for u in ("u2", "u3", "u4")] + [f"{m.iadu[u]:.1f}" for u in ("u2", "u3", "u4")]
         lines.append(f"| {study} | {label} | {scenario} | {r.status} | " + " | ".join(cells) + f" | {100 * m.saturated_fraction:.1f} |")
+    # the distance to the paper's Table 2 of each case flown on both scenarios (docs/paper-notes.md #22)
+    from quadctl.reproduce import paper_distance
+
+    flown: dict[tuple[str, str], dict[str, dict[str, float]]] = {}
+    for (study, label, scenario), r in zip(rows, results):
+        flown.setdefault((study, label), {})[scenario] = r.metrics().esi
+    lines += ["", "| study | case | distance to the paper (ESI x, y, z, both scenarios) |", "|---|---|---|"]
+    lines += [f"| {study} | {label} | {paper_distance(esi):.3f} |" for (study, label), esi in flown.items() if len(esi) == 2]
     text = "\n".join(lines) + "\n"
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(text)

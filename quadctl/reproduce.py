@@ -10,7 +10,7 @@ the difference dominates the input indexes (docs/paper-notes.md, "Control rate")
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from quadctl.atomic import atomic_path
@@ -25,11 +25,33 @@ from quadctl.tables import Column, Table, best, number
 TIMINGS = {"zoh": {"physics_dt": 0.009}, "fast": {"physics_dt": 0.0009}}
 TORQUES = ("u2", "u3", "u4")
 
+#: The paper-matched variant of NDOB-AFNTSM (issue 15 item 3, docs/paper-notes.md #22): the readings the paper
+#: leaves open, set to the sweep's closest to its Tables 2/3 (zoh, origin start): tanh(sigma/0.3) in eqs.
+#: (32)/(56), epsilon = 10 in eq. (18), and the NDOB fed the saturated commanded virtual input of eq. (14).
+#: Every other gain is the paper's.
+PAPER_MATCHED_NAME = "paper-matched"
+PAPER_MATCHED = {"boundary_layer": 0.3, "observer_bandwidth": 10.0, "observer_input": "commanded"}
+#: the states of the distance: mean |log10(ours / paper)| over ESI x, y, z of every scenario flown
+DISTANCE_STATES = ("x", "y", "z")
+
+
+def paper_distance(esi: dict[str, dict[str, float]], controller: str = "ndob-afntsm") -> float:
+    """Mean |log10(ours / paper)| over :data:`DISTANCE_STATES` of each scenario in ``esi`` (scenario -> state
+    -> our ESI) against Table 2's ``controller`` row."""
+    terms = []
+    for scen, ours in esi.items():
+        for s in DISTANCE_STATES:
+            paper = TABLE2_ESI[scen][controller][s]
+            terms.append(abs(math.log10(ours[s] / paper)) if ours[s] > 0.0 else math.inf)
+    return sum(terms) / len(terms) if terms else math.nan
+
 
 @dataclass(frozen=True)
 class Reproduction:
     results: dict[tuple[str, str, str, str], FlightResult]  # (scenario, timing, start, controller)
     markdown: str
+    #: the paper-matched variant of NDOB-AFNTSM, (scenario, timing) -> flight, from the default start
+    variant: dict[tuple[str, str], FlightResult] = field(default_factory=dict)
 
 
 def controllers_in_paper_order() -> list[str]:
@@ -46,9 +68,11 @@ class ReproductionInterrupted(KeyboardInterrupt):
 
 
 def run_reproduction(*, scenarios=("1", "2"), timings=("zoh", "fast"), starts=("origin", "reference"), processes=None, seed: int = 0,
-                     progress: bool = False) -> Reproduction:
+                     progress: bool = False, variant: bool = True) -> Reproduction:
     """Fly every controller on every scenario and timing from the default start ("origin"), and
-    NDOB-AFNTSM from every start; return the results and the tables as markdown.
+    NDOB-AFNTSM from every start; with ``variant``, also NDOB-AFNTSM's paper-matched variant
+    (:data:`PAPER_MATCHED`) on every scenario and timing from the default start; return the results and
+    the tables as markdown.
 
     Ctrl-C raises :class:`ReproductionInterrupted` carrying the flights finished so far."""
     controllers = controllers_in_paper_order()
@@ -59,6 +83,9 @@ def run_reproduction(*, scenarios=("1", "2"), timings=("zoh", "fast"), starts=("
                 for ctrl in controllers if start == starts[0] else ["ndob-afntsm"]:
                     keys.append((scen, timing, start, ctrl))
                     jobs.append(dict(controller=ctrl, scenario=scen, start=start, seed=seed, **TIMINGS[timing]))
+            if variant:
+                keys.append((scen, timing, starts[0], f"ndob-afntsm:{PAPER_MATCHED_NAME}"))
+                jobs.append(dict(controller="ndob-afntsm", scenario=scen, start=starts[0], seed=seed, set_gains=dict(PAPER_MATCHED), **TIMINGS[timing]))
     finished: dict[tuple[str, str, str, str], FlightResult] = {}
     bar = progress_bar(len(jobs), "reproduce: flights", unit="flight", show=progress)
     try:
@@ -69,8 +96,13 @@ def run_reproduction(*, scenarios=("1", "2"), timings=("zoh", "fast"), starts=("
         raise ReproductionInterrupted(finished, len(jobs)) from None
     finally:
         bar.close()
-    results = {key: finished[key] for key in keys}  # job order, whatever order they finished in
-    return Reproduction(results, render_tables(results, scenarios, timings, starts, controllers))
+    ordered = {key: finished[key] for key in keys}  # job order, whatever order they finished in
+    results = {k: r for k, r in ordered.items() if not k[3].startswith("ndob-afntsm:")}
+    variants = {(k[0], k[1]): r for k, r in ordered.items() if k[3].startswith("ndob-afntsm:")}
+    markdown = render_tables(results, scenarios, timings, starts, controllers)
+    if variants:
+        markdown += "\n" + render_variant(results, variants, scenarios, timings, starts[0])
+    return Reproduction(results, markdown, variants)
 
 
 def _ranking(values: dict[str, float]) -> list[str]:
@@ -143,6 +175,38 @@ def render_tables(results, scenarios, timings, starts, controllers) -> str:
                 ratio = [a / b if b else math.nan for a, b in zip(row, paper_row)]
                 ndob.rows.append([scen, timing, start, *(f"{number(v)} (×{q:.2g})" for v, q in zip(row, ratio))])
     out.append(ndob.markdown())
+    return "\n".join(out) + "\n"
+
+
+def render_variant(results, variants, scenarios, timings, start) -> str:
+    """The paper-matched variant beside the paper and the default NDOB-AFNTSM: ESI, IAU, IADU per scenario and
+    timing, and per timing the distance of each against Table 2 (docs/paper-notes.md #22)."""
+    overrides = ", ".join(f"`{k} = {v!r}`" for k, v in PAPER_MATCHED.items())
+    out = [f"## NDOB-AFNTSM, paper-matched variant, start `{start}`", "",
+           f"The readings the paper leaves open set to the closest to its tables found (docs/paper-notes.md #22): {overrides};",
+           "every other gain the paper's. Distance: mean |log10(ours / paper)| over ESI " + ", ".join(DISTANCE_STATES)
+           + f" of scenario{'s' if len(scenarios) > 1 else ''} " + ", ".join(scenarios) + ", from the flights below.", ""]  # fmt: skip
+    columns = [Column("scenario", align="left"), Column("timing", align="left"), Column("gains", align="left")]
+    columns += [Column(f"ESI {s}", UNITS["esi"][s]) for s in ESI_STATES] + [Column(f"{k.upper()} {u}", UNITS[k][u]) for k in ("iau", "iadu") for u in TORQUES]
+    table = Table("", columns, notes=["(×r) is ours / paper."])
+    esi: dict[str, dict[str, dict[str, dict[str, float]]]] = {"default": {}, PAPER_MATCHED_NAME: {}}  # gains -> timing -> scenario -> ESI
+    for scen in scenarios:
+        paper_row = [TABLE2_ESI[scen]["ndob-afntsm"][s] for s in ESI_STATES] + [TABLE3_IAU[scen]["ndob-afntsm"][u] for u in TORQUES] + [TABLE3_IADU[scen]["ndob-afntsm"][u] for u in TORQUES]
+        table.rows.append([scen, "—", "paper", *paper_row])
+        for timing in timings:
+            for label, r in (("default", results.get((scen, timing, start, "ndob-afntsm"))), (PAPER_MATCHED_NAME, variants.get((scen, timing)))):
+                if r is None:
+                    continue
+                m = r.metrics()
+                esi[label].setdefault(timing, {})[scen] = dict(m.esi)
+                row = [m.esi[s] for s in ESI_STATES] + [m.iau[u] for u in TORQUES] + [m.iadu[u] for u in TORQUES]
+                status = "" if r.status == "ok" else f" ({r.status})"
+                table.rows.append([scen, timing, label + status, *(f"{number(v)} (×{v / q:.2g})" if q else number(v) for v, q in zip(row, paper_row))])
+    out += [table.markdown().rstrip("\n"), ""]
+    for timing in timings:
+        cells = [f"{label} {paper_distance(by[timing]):.3f}" for label, by in esi.items() if timing in by and len(by[timing]) == len(scenarios)]
+        if cells:
+            out.append(f"Distance to the paper, `{timing}`: " + ", ".join(cells) + ".")
     return "\n".join(out) + "\n"
 
 

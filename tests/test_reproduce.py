@@ -53,3 +53,48 @@ def test_rate_study_flies_every_period_and_finds_the_yaw_limit_cycle(tmp_path):
     assert md.count("| ndob-afntsm | 0.0009 |") == 2 and "onset u4" in md
     png = write_rate_figure(points, tmp_path / "figures" / "rate_study.png")
     assert png.stat().st_size > 10_000 and not list(png.parent.glob(".*.tmp"))
+
+
+def test_tables_hold_the_paper_matched_variant_with_its_distance_from_the_flown_numbers(tmp_path):
+    """The quick reproduction (zoh, origin start; both scenarios, no figures or files besides tables.md)
+    writes the paper-matched variant's section (docs/paper-notes.md #22): its flights carry the overrides,
+    its ESI cells are the flown ones, and the distance line is mean |log10(ours / paper)| over ESI x, y, z
+    of both scenarios, recomputed here from the flights and Table 2. Measured: default 0.808, variant
+    0.419; the variant must be the closer one (that is what it was picked for)."""
+    from quadctl.reproduce import PAPER_MATCHED, PAPER_MATCHED_NAME, write_reproduction
+
+    rep, path = write_reproduction(tmp_path, figures=False, recordings=False, videos=False, timings=("zoh",), starts=("origin",), processes=1)
+    md = path.read_text()
+    assert md == rep.markdown
+    head = f"## NDOB-AFNTSM, paper-matched variant, start `origin`"
+    assert head in md
+    section = md[md.index(head):]
+    for key, value in PAPER_MATCHED.items():
+        assert f"`{key} = {value!r}`" in section
+    assert set(rep.variant) == {("1", "zoh"), ("2", "zoh")}
+    for r in rep.variant.values():
+        assert r.status == "ok"
+        assert all(r.info["gains"][k] == v for k, v in PAPER_MATCHED.items())
+
+    def by_hand(flights):
+        terms = [abs(math.log10(flights[s].metrics().esi[k] / TABLE2_ESI[s]["ndob-afntsm"][k])) for s in ("1", "2") for k in "xyz"]
+        return sum(terms) / len(terms)
+
+    variant = by_hand({s: rep.variant[(s, "zoh")] for s in ("1", "2")})
+    default = by_hand({s: rep.results[(s, "zoh", "origin", "ndob-afntsm")] for s in ("1", "2")})
+    line = next(l for l in section.splitlines() if l.startswith("Distance to the paper, `zoh`:"))
+    printed = dict(re.findall(r"([\w-]+) ([0-9.]+)[,.]", line.split(":", 1)[1]))
+    print(f"[distance to the paper, zoh] default {default:.3f}, {PAPER_MATCHED_NAME} {variant:.3f}; line: {line}")
+    assert float(printed["default"]) == pytest.approx(default, abs=5e-4)
+    assert float(printed[PAPER_MATCHED_NAME]) == pytest.approx(variant, abs=5e-4)
+    assert variant < default
+    # the variant's rows: each ESI cell is the flown value (three significant figures) beside its ratio to the paper
+    rows = [l for l in section.splitlines() if l.startswith("| ") and f"| {PAPER_MATCHED_NAME} |" in l]
+    assert len(rows) == 2
+    for row in rows:
+        cells = [c.strip() for c in row.strip("|").split("|")]
+        scen, esi_x = cells[0], cells[3]
+        value, ratio = re.match(r"\**([0-9.e-]+) \(×([0-9.e-]+)\)", esi_x).groups()
+        flown = rep.variant[(scen, "zoh")].metrics().esi["x"]
+        assert float(value) == pytest.approx(flown, rel=5e-3)
+        assert float(ratio) == pytest.approx(flown / TABLE2_ESI[scen]["ndob-afntsm"]["x"], rel=0.06)  # two significant figures
