@@ -5,6 +5,8 @@ the difference dominates the input indexes (docs/paper-notes.md, "Control rate")
   "zoh":  the controller runs once per 0.009 s physics step, command held (a digital controller);
   "fast": controller and physics both at 0.0009 s, the nearest to a controller evaluated inside the
           0.009 s RK4 of a continuous Simulink model.
+Beside the paper's gains, NDOB-AFNTSM is also flown as its paper-matched variant (:data:`PAPER_MATCHED`,
+docs/paper-notes.md #22), with its distance to the paper's Table 2.
 """
 
 from __future__ import annotations
@@ -31,6 +33,7 @@ TORQUES = ("u2", "u3", "u4")
 #: Every other gain is the paper's.
 PAPER_MATCHED_NAME = "paper-matched"
 PAPER_MATCHED = {"boundary_layer": 0.3, "observer_bandwidth": 10.0, "observer_input": "commanded"}
+VARIANT_KEY = f"ndob-afntsm-{PAPER_MATCHED_NAME}"  # its flights' "controller" in the job keys (and in a partial save's file names)
 #: the states of the distance: mean |log10(ours / paper)| over ESI x, y, z of every scenario flown
 DISTANCE_STATES = ("x", "y", "z")
 
@@ -84,7 +87,7 @@ def run_reproduction(*, scenarios=("1", "2"), timings=("zoh", "fast"), starts=("
                     keys.append((scen, timing, start, ctrl))
                     jobs.append(dict(controller=ctrl, scenario=scen, start=start, seed=seed, **TIMINGS[timing]))
             if variant:
-                keys.append((scen, timing, starts[0], f"ndob-afntsm:{PAPER_MATCHED_NAME}"))
+                keys.append((scen, timing, starts[0], VARIANT_KEY))
                 jobs.append(dict(controller="ndob-afntsm", scenario=scen, start=starts[0], seed=seed, set_gains=dict(PAPER_MATCHED), **TIMINGS[timing]))
     finished: dict[tuple[str, str, str, str], FlightResult] = {}
     bar = progress_bar(len(jobs), "reproduce: flights", unit="flight", show=progress)
@@ -97,8 +100,8 @@ def run_reproduction(*, scenarios=("1", "2"), timings=("zoh", "fast"), starts=("
     finally:
         bar.close()
     ordered = {key: finished[key] for key in keys}  # job order, whatever order they finished in
-    results = {k: r for k, r in ordered.items() if not k[3].startswith("ndob-afntsm:")}
-    variants = {(k[0], k[1]): r for k, r in ordered.items() if k[3].startswith("ndob-afntsm:")}
+    results = {k: r for k, r in ordered.items() if k[3] != VARIANT_KEY}
+    variants = {(k[0], k[1]): r for k, r in ordered.items() if k[3] == VARIANT_KEY}
     markdown = render_tables(results, scenarios, timings, starts, controllers)
     if variants:
         markdown += "\n" + render_variant(results, variants, scenarios, timings, starts[0])
@@ -242,7 +245,7 @@ def write_reproduction(
     decomposition: bool = False,
     **kwargs,
 ) -> tuple[Reproduction, Path]:
-    """Fly, write ``tables.md`` and (``figures``) the paper's figures per scenario and timing as PNG;
+    """Fly, write ``tables.md`` (with the paper-matched variant's section) and (``figures``) the paper's figures per scenario and timing as PNG;
     then per scenario (first timing and start): ``scenario<S>_ndob-afntsm.rrd`` (``recordings``),
     ``scenario<S>_ndob-afntsm.mp4`` (``videos``, ``video_options`` passed to ``render_video``) and
     ``scenario<S>_all_methods.rrd`` with every controller under ``/flights/<controller>`` (``recordings``);
