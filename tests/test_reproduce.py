@@ -66,7 +66,7 @@ def test_tables_hold_the_paper_matched_variant_with_its_distance_from_the_flown_
     rep, path = write_reproduction(tmp_path, figures=False, recordings=False, videos=False, timings=("zoh",), starts=("origin",), processes=1)
     md = path.read_text()
     assert md == rep.markdown
-    head = f"## NDOB-AFNTSM, paper-matched variant, start `origin`"
+    head = "## NDOB-AFNTSM, paper-matched variant, start `origin`"
     assert head in md
     section = md[md.index(head):]
     for key, value in PAPER_MATCHED.items():
