@@ -66,9 +66,9 @@ def _interval(x: np.ndarray, ci: str, confidence: float, n_boot: int, boot_seed:
         return math.nan, math.nan
     mean = float(x.mean())
     if ci == "t":
-        from scipy.special import stdtrit  # the Student t quantile scipy.stats.t.ppf calls; a fraction of its import
+        from quadctl.student import t_quantile  # not scipy's: its import is half a second of every sweep
 
-        half = float(stdtrit(n - 1, 0.5 + confidence / 2.0)) * float(x.std(ddof=1)) / math.sqrt(n)
+        half = t_quantile(0.5 + confidence / 2.0, n - 1) * float(x.std(ddof=1)) / math.sqrt(n)
         return mean - half, mean + half
     rng = np.random.default_rng(boot_seed)
     means = np.empty(n_boot)

@@ -3,7 +3,7 @@
 :func:`evaluate` flies every (controller, gains) entry on every flight of its conditions in one
 parallel batch and returns per-flight rows and a :class:`Summary` per entry: the weighted ESI and the
 torque roughness of :mod:`quadctl.tuning.objective`, and ESI x, y, z, each as the mean over the
-flights with a 95 % Student-t confidence interval (scipy), and the count of failed flights.
+flights with a 95 % Student-t confidence interval (quadctl.student), and the count of failed flights.
 """
 
 from __future__ import annotations
@@ -47,10 +47,10 @@ def interval(values: Sequence[float]) -> Interval:
     mean = sum(vals) / n
     if n == 1:
         return Interval(mean, math.nan, 1)
-    from scipy import stats
+    from quadctl.student import t_quantile
 
     sd = math.sqrt(sum((v - mean) ** 2 for v in vals) / (n - 1))
-    return Interval(mean, float(stats.t.ppf(0.5 + CONFIDENCE / 2.0, n - 1)) * sd / math.sqrt(n), n)
+    return Interval(mean, t_quantile(0.5 + CONFIDENCE / 2.0, n - 1) * sd / math.sqrt(n), n)
 
 
 @dataclasses.dataclass(frozen=True)
