@@ -283,6 +283,7 @@ def _sweep_line(r: dict) -> str:
     return (f"sweep {r['plant']}: {r['flights']} flights of scenario {r['scenario']} ({r['controller']}, {r['workers']} workers) in "
             f"{r['sweep_s']:.1f} s = {r['flights_per_s']:.1f} flights/s (per flight alone {r['marginal_flights_per_s']:.1f}); "
             f"physics limit {r['limit_flights_per_s']:.1f} flights/s, ratio {r['ratio']:.2f} (per flight {r['marginal_ratio']:.2f}); "
+            f"the same flights alone {r['alone_flights_per_s']:.1f} flights/s (sweep / alone {r['flights_per_s'] / r['alone_flights_per_s']:.2f}); "
             f"fixed cost {r['fixed_cost_s']:.2f} s; target {target}: {'met' if met else 'NO'}; "
             f"load average {r['load_average_before'][0]:.1f} -> {r['load_average_after'][0]:.1f}")  # fmt: skip
 

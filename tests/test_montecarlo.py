@@ -429,6 +429,6 @@ def test_measure_sweep_throughput_runs_the_limit_and_the_sweep_in_one_run(tmp_pa
     assert r["limit_flights_per_s"] == pytest.approx(sum(r["limit_before_after"]) / 2) and min(r["limit_before_after"]) > 0
     per_flight = (r["sweep_s"] - r["small_sweep_s"]) / 4
     assert r["fixed_cost_s"] == pytest.approx(r["small_sweep_s"] - 2 * per_flight)
-    assert len(r["load_average_before"]) == 3
+    assert len(r["load_average_before"]) == 3 and r["alone_flights_per_s"] > 0
     with pytest.raises(ConfigError, match="workers"):
         mc.measure_sweep_throughput(6, workers=10_000)

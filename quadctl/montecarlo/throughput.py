@@ -39,6 +39,21 @@ def _bare_flights(steps: int, flights: int) -> float:
     return time.perf_counter() - began
 
 
+def _alone_flights(controller: str, scenario: str, plant: str, sample_ids: list[int]) -> float:
+    """Seconds of the sweep's own flights (its rows: draw, fly, metrics) back to back in this process,
+    after one untimed flight (its compiled step loaded)."""
+    from quadctl.montecarlo.sampling import Perturbations
+    from quadctl.montecarlo.table import flight_row
+    from quadctl.scenarios import get_scenario
+
+    scen, p = get_scenario(scenario), Perturbations()
+    flight_row(controller, scen, p, 0, sample_ids[0], {"plant": plant})
+    began = time.perf_counter()
+    for i in sample_ids:
+        flight_row(controller, scen, p, 0, i, {"plant": plant})
+    return time.perf_counter() - began
+
+
 def physics_limit(steps: int, workers: int, flights_per_worker: int, pool) -> float:
     """Flights per second of the bare loop on ``workers`` processes at once (wall clock)."""
     began = time.perf_counter()
@@ -78,7 +93,9 @@ def measure_sweep_throughput(
 
     Returns ``flights_per_s`` (flights / whole command), ``marginal_flights_per_s`` (the cost per
     flight alone), ``limit_flights_per_s``, ``ratio`` and ``marginal_ratio`` (each against the limit),
-    ``fixed_cost_s``, the seconds of each run, the steps per flight and the load average around it.
+    ``fixed_cost_s``, the seconds of each run, the steps per flight and the load average around it;
+    ``alone_flights_per_s``: the sweep's own flights (draw, fly, metrics) flown back to back on
+    ``workers`` processes with no sweep around them (what the sweep's machinery is measured against).
     """
     from concurrent.futures import ProcessPoolExecutor
 
@@ -98,6 +115,10 @@ def measure_sweep_throughput(
         small_s = _command_seconds([*args, "--runs", str(small)], Path(tmp) / "small")
         big_s = _command_seconds([*args, "--runs", str(flights)], Path(tmp) / "big")
         limit_after = physics_limit(steps, workers, limit_flights, pool)
+        ids = [list(range(w * limit_flights, (w + 1) * limit_flights)) for w in range(workers)]
+        began = time.perf_counter()
+        list(pool.map(_alone_flights, [controller] * workers, [str(scenario)] * workers, [plant] * workers, ids))
+        alone = workers * limit_flights / (time.perf_counter() - began)
     load_after = os.getloadavg()
     limit = 0.5 * (limit_before + limit_after)
     per_flight = (big_s - small_s) / (flights - small)
@@ -116,6 +137,7 @@ def measure_sweep_throughput(
         "marginal_flights_per_s": marginal,
         "limit_flights_per_s": limit,
         "limit_before_after": (limit_before, limit_after),
+        "alone_flights_per_s": alone,  # the same flights on the same processes, no sweep around them
         "ratio": flights / big_s / limit,
         "marginal_ratio": marginal / limit,
         "fixed_cost_s": small_s - small * per_flight,
