@@ -264,6 +264,12 @@ def memory_per_step() -> dict[str, float]:
 #: same run (MuJoCo), and flights/s outright (eq. (6), whose physics costs next to nothing).
 SWEEP_TARGET_RATIO = 0.75
 SWEEP_TARGET_EQ6_FLIGHTS_PER_S = 150.0
+SWEEP_TARGET_FIXED_S = 2.0  # a sweep's fixed cost without figures
+COLD_START_TARGET_S = 0.5  # a warm-cache `quadctl fly --scenario 2` as a whole process
+#: The bare mj_step loop on the machine issue 17's absolute targets were written for: 47.3 ms for the
+#: 7,778 steps of scenario 2. The ratio of this run's bare step to it says how those seconds and
+#: flights per second translate to this machine (the ratio targets need no translation).
+ISSUE_MACHINE_BARE_US = 47.3e3 / 7778
 
 
 def sweep_rows(flights: int = 1000) -> list[dict[str, object]]:
@@ -284,7 +290,8 @@ def _sweep_line(r: dict) -> str:
             f"{r['sweep_s']:.1f} s = {r['flights_per_s']:.1f} flights/s (per flight alone {r['marginal_flights_per_s']:.1f}); "
             f"physics limit {r['limit_flights_per_s']:.1f} flights/s, ratio {r['ratio']:.2f} (per flight {r['marginal_ratio']:.2f}); "
             f"the same flights alone {r['alone_flights_per_s']:.1f} flights/s (sweep / alone {r['flights_per_s'] / r['alone_flights_per_s']:.2f}); "
-            f"fixed cost {r['fixed_cost_s']:.2f} s; target {target}: {'met' if met else 'NO'}; "
+            f"fixed cost {r['fixed_cost_s']:.2f} s (target <= {SWEEP_TARGET_FIXED_S:g} s: {'met' if r['fixed_cost_s'] <= SWEEP_TARGET_FIXED_S else 'NO'}); "
+            f"target {target}: {'met' if met else 'NO'}; "
             f"load average {r['load_average_before'][0]:.1f} -> {r['load_average_after'][0]:.1f}")  # fmt: skip
 
 
@@ -372,7 +379,8 @@ def format_extra(extra: dict[str, object]) -> str:
         lines.append(f"parallel: {p['jobs']} flights, {p['processes']} processes: serial {p['serial_s']:.2f} s, parallel {p['parallel_s']:.2f} s, efficiency {100 * p['efficiency']:.0f}% (the bare mj_step loop on the same processes: {100 * p['machine_efficiency']:.0f}%), identical results: {p['identical']}")
     if "cold_start" in extra:
         c = extra["cold_start"]
-        lines.append(f"cold start: `quadctl fly --scenario 2 --json` {c['fly_scenario_2_s']:.3f} s wall least, {c['fly_scenario_2_median_s']:.3f} s median, {c['fly_scenario_2_cpu_s']:.3f} s CPU (a bare `python -c pass` {c['python_alone_s']:.3f} s wall); heavy modules imported: {', '.join(c['heavy_modules_imported']) or 'none'}")
+        lines.append(f"cold start: `quadctl fly --scenario 2 --json` {c['fly_scenario_2_s']:.3f} s wall least, {c['fly_scenario_2_median_s']:.3f} s median, {c['fly_scenario_2_cpu_s']:.3f} s CPU (a bare `python -c pass` {c['python_alone_s']:.3f} s wall); "
+                     f"target <= {COLD_START_TARGET_S:g} s: {'met' if c['fly_scenario_2_s'] <= COLD_START_TARGET_S else 'NO'}; heavy modules imported: {', '.join(c['heavy_modules_imported']) or 'none'}")
     if "memory" in extra:
         m = extra["memory"]
         lines.append(f"memory: {m['default_peak_bytes_per_step']:.0f} B/step peak for the default record (fly's estimate {m['default_estimate_bytes_per_step']:.0f}), {m['every_10th_no_signals_peak_bytes_per_step']:.0f} B/step every 10th step without signals (estimate {m['every_10th_no_signals_estimate_bytes_per_step']:.0f})")
@@ -394,4 +402,13 @@ def bench_main(*, as_json: bool, repeats: int, parallel: bool, cold: bool, memor
         extra["cold_start"] = cold_start_s()
     if as_json:
         return json.dumps({"bare_us_per_step": bare, "rows": [{**asdict(r), "met": r.met} for r in rows], **extra}, indent=2)
-    return format_table(bare, rows) + "\n\n" + format_extra(extra)
+    return format_table(bare, rows) + "\n\n" + format_extra(extra) + "\n" + machine_line(bare)
+
+
+def machine_line(bare: float) -> str:
+    """This machine against the one issue 17's absolute targets were written for (:data:`ISSUE_MACHINE_BARE_US`)."""
+    f = bare / ISSUE_MACHINE_BARE_US
+    return (f"machine: the bare step here is {bare:.2f} us, {f:.2f}x the {ISSUE_MACHINE_BARE_US:.2f} us of the machine issue 17's "
+            f"absolute targets were written for: on this machine's clock they read as an eq. (6) sweep >= {SWEEP_TARGET_EQ6_FLIGHTS_PER_S / f:.0f} "
+            f"flights/s, a fixed cost <= {SWEEP_TARGET_FIXED_S * f:.1f} s and a cold start <= {COLD_START_TARGET_S * f:.2f} s "
+            "(the ratio targets need no translation; the met/NO above are against the targets as written)")
