@@ -104,22 +104,10 @@ def run_peer(python: str | None, driver: str, label: str, repeats: int) -> dict:
 
 
 def bare_loop_s(repeats: int) -> float:
-    import mujoco
+    """The least of ``repeats`` bare mj_step loops over a 70 s flight at quadctl's step (quadctl.bare), CPU s."""
+    from quadctl.bare import bare_loop_seconds
 
-    from quadctl.model import build_model
-
-    model, params = build_model("body")
-    data = mujoco.MjData(model)
-    steps = round(FLIGHT_S / QUADCTL_DT + 0.5)
-    times = []
-    for _ in range(repeats):
-        mujoco.mj_resetData(model, data)
-        data.ctrl[0] = params.hover_thrust
-        began = time.process_time()
-        for _ in range(steps):
-            mujoco.mj_step(model, data)
-        times.append(time.process_time() - began)
-    return min(times)
+    return min(bare_loop_seconds(round(FLIGHT_S / QUADCTL_DT + 0.5), repeats))
 
 
 def quadctl_flights(repeats: int, bare) -> list[dict]:

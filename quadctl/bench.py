@@ -33,10 +33,10 @@ import sys
 import time
 from dataclasses import asdict, dataclass
 
-import mujoco
 import numpy as np
 from quadctl.njit import njit
 
+from quadctl.bare import bare_loop_seconds
 from quadctl.controllers import CompiledController, controller_names
 from quadctl.model import build_model
 from quadctl.plant import make_plant
@@ -77,18 +77,8 @@ class BenchRow:
 
 
 def bare_step_us(steps: int, repeats: int) -> float:
-    """The bare ``mujoco.mj_step`` Python loop of models/quadrotor.xml, us per step (median of ``repeats``)."""
-    model, params = build_model("body")
-    data = mujoco.MjData(model)
-    times = []
-    for _ in range(repeats):
-        mujoco.mj_resetData(model, data)
-        data.ctrl[0] = params.hover_thrust
-        t = time.process_time()
-        for _ in range(steps):
-            mujoco.mj_step(model, data)
-        times.append((time.process_time() - t) / steps * 1e6)
-    return statistics.median(times)
+    """The bare ``mujoco.mj_step`` Python loop (:mod:`quadctl.bare`), us per step (median of ``repeats``)."""
+    return statistics.median(bare_loop_seconds(steps, repeats)) / steps * 1e6
 
 
 @njit

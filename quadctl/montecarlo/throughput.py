@@ -23,20 +23,10 @@ from quadctl.errors import require
 
 
 def _bare_flights(steps: int, flights: int) -> float:
-    """Seconds of ``flights`` bare mj_step loops of ``steps`` steps (model built before the clock)."""
-    import mujoco
+    """Seconds of ``flights`` bare mj_step loops of ``steps`` steps, wall clock (:mod:`quadctl.bare`)."""
+    from quadctl.bare import bare_loop_seconds
 
-    from quadctl.model import build_model
-
-    model, params = build_model("body")
-    data = mujoco.MjData(model)
-    began = time.perf_counter()
-    for _ in range(flights):
-        mujoco.mj_resetData(model, data)
-        data.ctrl[0] = params.hover_thrust
-        for _ in range(steps):
-            mujoco.mj_step(model, data)
-    return time.perf_counter() - began
+    return sum(bare_loop_seconds(steps, flights, time.perf_counter))
 
 
 def _alone_flights(controller: str, scenario: str, plant: str, sample_ids: list[int]) -> float:
