@@ -132,7 +132,7 @@ def _wide_table(s, digits: int):
 
 
 _AXIS_NAMES = {"phi": "φ", "theta": "θ", "psi": "ψ"}
-_UNITS = {"esi_pos": "m² s", "esi_att": "rad² s", "iau_u1": "N s", "iau": "N m s", "iadu_u1": "N", "iadu": "N m"}
+_EQUATIONS = {"esi": "eq. 80", "iau": "eq. 81", "iadu": "eq. 81"}
 
 
 def metric_title_unit(metric: str) -> tuple[str, str]:
@@ -146,15 +146,11 @@ def metric_title_unit(metric: str) -> tuple[str, str]:
 
 
 def metric_label(metric: str) -> str:
-    """A metric column as a figure title with its unit: "esi_x" -> "ESI x [m² s]"."""
+    """A metric column as a figure title with its unit and equation: "esi_x" -> "ESI x [m² s] (eq. 80)"."""
+    title, unit = metric_title_unit(metric)
+    label = f"{title} [{unit}]" if unit else title
     kind, _, axis = metric.partition("_")
-    if kind == "esi" and axis:
-        unit = _UNITS["esi_pos"] if axis in ("x", "y", "z") else _UNITS["esi_att"]
-        return f"ESI {_AXIS_NAMES.get(axis, axis)} [{unit}] (eq. 80)"
-    if kind in ("iau", "iadu") and axis:
-        unit = _UNITS.get(f"{kind}_{axis}", _UNITS[kind])
-        return f"{kind.upper()} {axis.upper()} [{unit}] (eq. 81)"
-    return {"max_position_error": "max position error [m]", "saturated_fraction": "saturated fraction of steps", "wall_s": "wall time [s]"}.get(metric, metric)
+    return f"{label} ({_EQUATIONS[kind]})" if kind in _EQUATIONS and axis else label
 
 
 def plot_montecarlo(df, out_dir: str | Path, *, metrics: Sequence[str] = METRIC_COLUMNS, kind: str = "box", prefix: str = "montecarlo") -> list[Path]:
