@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import logging
 import os
 import sys
 from collections.abc import Callable, Sequence
@@ -176,13 +177,36 @@ def list_entries() -> dict:
             "limits": limits_report(), "entry_point_problems": problems}  # fmt: skip
 
 
+class _StderrNotices(logging.StreamHandler):
+    """A handler on whatever ``sys.stderr`` is when a notice comes (not the one of the first command:
+    a later caller, pytest among them, may have replaced and closed it). On a terminal the line a
+    progress bar is drawing is cleared first, so the notice gets a line of its own."""
+
+    def __init__(self) -> None:
+        super().__init__(sys.stderr)
+
+    @property  # type: ignore[override]
+    def stream(self):
+        return sys.stderr
+
+    @stream.setter
+    def stream(self, value) -> None:  # logging.StreamHandler.__init__ sets it
+        pass
+
+    def emit(self, record: logging.LogRecord) -> None:
+        try:
+            if sys.stderr.isatty():
+                sys.stderr.write("\r\033[K")
+        except (AttributeError, ValueError, OSError):
+            pass
+        super().emit(record)
+
+
 def _notices_to_stderr() -> None:
     """quadctl's notices (e.g. "compiling ... once") as one line each on stderr, once per process."""
-    import logging
-
     log = logging.getLogger("quadctl")
     if not any(getattr(h, "quadctl_cli", False) for h in log.handlers):
-        handler = logging.StreamHandler(sys.stderr)
+        handler = _StderrNotices()
         handler.setFormatter(logging.Formatter("quadctl: %(message)s"))
         handler.quadctl_cli = True  # type: ignore[attr-defined]
         log.addHandler(handler)

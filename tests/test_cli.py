@@ -103,3 +103,25 @@ def test_fly_lists_what_it_wrote_and_writes_vector_figures(tmp_path, capsys):
     assert len(err) == 1 + len(pdfs) and pdfs and all(p.read_bytes()[:4] == b"%PDF" for p in pdfs)
     assert not list((tmp_path / "figs").glob(".*.tmp"))  # written atomically: no temporary left
     assert main(["fly", "--scenario", "1", "--dpi", "5", "--plot", str(tmp_path / "x")]) == 2
+
+
+def test_notices_go_to_the_stderr_of_the_moment_not_the_first_one(capsys):
+    """The CLI's notice handler follows sys.stderr (a closed earlier stream gave 'Logging error')."""
+    import io
+    import logging
+    import sys
+
+    from quadctl.cli import _notices_to_stderr
+
+    _notices_to_stderr()
+    first = io.StringIO()
+    old, sys.stderr = sys.stderr, first
+    try:
+        logging.getLogger("quadctl").info("one")
+        first.close()  # as pytest closes a test's captured stream
+        second = io.StringIO()
+        sys.stderr = second
+        logging.getLogger("quadctl").info("two")
+        assert second.getvalue() == "quadctl: two\n"
+    finally:
+        sys.stderr = old
