@@ -16,13 +16,22 @@ The paper gives no gains for its baselines, so each one gets the same treatment 
 * guard: a candidate that diverges, or whose input roughness IADU (eq. (81)) exceeds the cap on any
   of u1..u4 on either vehicle, is disqualified (chattering is not rewarded). The cap is GUARD_FACTOR
   times the IADU of NDOB-AFNTSM (paper gains) on the same flight (vehicle), channel by channel;
-* winner: the qualified candidate of least cost (ties: the earlier one). Its gains become the
-  defaults of the baseline's gains dataclass.
+* winner: the qualified candidate of least cost (ties: the earlier one). The gains fields its knobs
+  set are the paper vehicle's gains file quadctl/vehicles/gains/paper/<baseline>.toml, which quadctl
+  fly loads for the paper vehicle (quadctl.vehicles), and the defaults of the baseline's gains
+  dataclass (tests/test_tuning.py checks file = recorded winner = dataclass defaults, and re-flies one
+  recorded winner for its recorded cost).
+* fixed settings (FIXED): flown during a baseline's study, not part of its gains file. PID's study
+  flies the linear PD (braking_limit = False): its gains were chosen for it and kept when the braking
+  position loop came (docs/baselines.md, issue 15: re-tuning with the braking loop picks gains with a
+  1.86 m take-off overshoot on scenario 1, which the tuning flight does not see).
 
-Run:  python experiments/tune_baselines.py [--processes 2]
-Writes experiments/baseline_gains.json (the rule and the winners, small) and the whole log (every
-candidate's row, 34k lines: regenerated, not checked in) into results/tune_baselines/, and prints the
-tables of docs/baselines.md.
+Run:  python experiments/tune_baselines.py [--processes 1] [--only tsmc ...]
+Writes experiments/baseline_gains.json (the rule and the winners, small), the gains files of the
+baselines it ran, and the whole log (every candidate's row, 34k lines: regenerated, not checked in)
+into results/tune_baselines/, and prints the tables of docs/baselines.md. ``--only`` reruns some
+baselines and replaces only their entries and files; it refuses when the recorded rule or NDOB-AFNTSM
+reference (the guard's caps) differs from this run's (then rerun every baseline).
 """
 
 from __future__ import annotations
@@ -44,6 +53,10 @@ from quadctl.controllers.pid import PidGains
 from quadctl.controllers.tsmc import TsmcGains
 from quadctl.runner import nominal_params, vehicle_for_flight
 from quadctl.tuning.conditions import tuning_scenario  # the TUNING scenario, shared with quadctl tune
+from quadctl.tuning.gainsfile import gains_toml, write_atomic
+from quadctl.vehicles import GAINS_DIR
+
+PAPER_GAINS_DIR = GAINS_DIR / "paper"  # the paper vehicle's default gains files, one per baseline
 
 N_GLOBAL = 80  # log-uniform candidates per baseline
 N_ROUNDS, N_LOCAL = 4, 10  # local refinement rounds x candidates per round
@@ -76,32 +89,43 @@ def _triple(v: float) -> tuple[float, float, float]:
     return (v, v, v)
 
 
-def _pid(k: dict[str, float]) -> PidGains:
+def _pid(k: dict[str, float]) -> dict[str, Any]:
     """Pole placement on each loop's nominal double integrator (mass 1 / inertia J):
     kp = M w^2, kd = 2 zeta M w, ki = kappa M w^3 (kappa < 2 keeps s^3 + kd s^2 + kp s + ki Hurwitz at zeta = 1)."""
     wp, wa, zeta, kappa = k["w_position"], k["w_attitude"], k["zeta"], k["kappa"]
     inertia = nominal_params().inertia
     r = lambda v: round(v, 6)  # noqa: E731
-    return PidGains(
-        kp_position=_triple(r(wp**2)),
-        ki_position=_triple(r(kappa * wp**3)),
-        kd_position=_triple(r(2.0 * zeta * wp)),
-        kp_attitude=tuple(r(j * wa**2) for j in inertia),
-        ki_attitude=tuple(r(kappa * j * wa**3) for j in inertia),
-        kd_attitude=tuple(r(2.0 * zeta * j * wa) for j in inertia),
-    )
+    return {
+        "kp_position": _triple(r(wp**2)),
+        "ki_position": _triple(r(kappa * wp**3)),
+        "kd_position": _triple(r(2.0 * zeta * wp)),
+        "kp_attitude": tuple(r(j * wa**2) for j in inertia),
+        "ki_attitude": tuple(r(kappa * j * wa**3) for j in inertia),
+        "kd_attitude": tuple(r(2.0 * zeta * j * wa) for j in inertia),
+    }
 
 
-def _sliding(cls: type, gain_names: tuple[str, str]) -> Callable[[dict[str, float]], Any]:
-    def build(k: dict[str, float]) -> Any:
+def _sliding(gain_names: tuple[str, str]) -> Callable[[dict[str, float]], dict[str, Any]]:
+    def fields(k: dict[str, float]) -> dict[str, Any]:
         r = lambda v: _triple(round(v, 6))  # noqa: E731
-        return cls(
-            beta_position=r(k["beta_position"]),
-            beta_attitude=r(k["beta_attitude"]),
-            **{gain_names[0]: r(k["k_position"]), gain_names[1]: r(k["k_attitude"])},
-        )
+        return {"beta_position": r(k["beta_position"]), "beta_attitude": r(k["beta_attitude"]),
+                gain_names[0]: r(k["k_position"]), gain_names[1]: r(k["k_attitude"])}  # fmt: skip
 
-    return build
+    return fields
+
+
+@dataclass(frozen=True)
+class Study:
+    """One baseline's study: its knobs, the gains fields they set (``fields``: knobs -> the gains
+    file's overrides), its gains dataclass and the settings flown beside them (FIXED, not in the file)."""
+
+    knobs: tuple[Knob, ...]
+    fields: Callable[[dict[str, float]], dict[str, Any]]
+    gains_type: type
+    fixed: dict[str, Any]
+
+    def build(self, k: dict[str, float]) -> Any:
+        return self.gains_type(**self.fields(k), **self.fixed)
 
 
 # Boxes: about 1.5-2 decades around the magnitudes of the paper's own gains (alpha, beta ~ 0.1-2.5,
@@ -110,16 +134,20 @@ SURFACE_KNOBS = (Knob("beta_position", 0.2, 10.0), Knob("beta_attitude", 0.5, 30
 GAIN_KNOBS = (Knob("k_position", 0.5, 20.0), Knob("k_attitude", 2.0, 200.0))
 # PID: w_attitude <= 60 rad/s keeps the inner loop under a tenth of the 2 pi / 0.009 s = 698 rad/s
 # sampling rate; w_position <= 6 rad/s keeps it a tenth of the inner loop's ceiling (cascade separation).
+PID_KNOBS = (Knob("w_position", 0.5, 6.0), Knob("w_attitude", 4.0, 60.0), Knob("zeta", 0.4, 2.0), Knob("kappa", 0.005, 1.0))
+# Flown during the study, not in the gains file: PID's gains were chosen for the linear PD and kept for
+# the braking position loop (module docstring; docs/baselines.md, issue 15).
+FIXED: dict[str, dict[str, Any]] = {"pid": {"braking_limit": False}}
 
-SPACES: dict[str, tuple[tuple[Knob, ...], Callable[[dict[str, float]], Any]]] = {
-    "pid": (
-        (Knob("w_position", 0.5, 6.0), Knob("w_attitude", 4.0, 60.0), Knob("zeta", 0.4, 2.0), Knob("kappa", 0.005, 1.0)),
-        _pid,
-    ),
-    "ntsmc": ((*SURFACE_KNOBS, *GAIN_KNOBS), _sliding(NtsmcGains, ("k_position", "k_attitude"))),
-    "tsmc": ((*SURFACE_KNOBS, *GAIN_KNOBS), _sliding(TsmcGains, ("k_position", "k_attitude"))),
-    "fgtsmc": ((*SURFACE_KNOBS, *GAIN_KNOBS), _sliding(FgtsmcGains, ("k_max_position", "k_max_attitude"))),
+STUDIES: dict[str, Study] = {
+    "pid": Study(PID_KNOBS, _pid, PidGains, FIXED["pid"]),
+    "ntsmc": Study((*SURFACE_KNOBS, *GAIN_KNOBS), _sliding(("k_position", "k_attitude")), NtsmcGains, {}),
+    "tsmc": Study((*SURFACE_KNOBS, *GAIN_KNOBS), _sliding(("k_position", "k_attitude")), TsmcGains, {}),
+    "fgtsmc": Study((*SURFACE_KNOBS, *GAIN_KNOBS), _sliding(("k_max_position", "k_max_attitude")), FgtsmcGains, {}),
 }
+# name -> (knobs, knobs -> gains flown); the order gives each baseline its random stream (index in SPACES).
+# experiments/tune_proposed.py appends NDOB-AFNTSM here (index 4).
+SPACES: dict[str, tuple[tuple[Knob, ...], Callable[[dict[str, float]], Any]]] = {n: (s.knobs, s.build) for n, s in STUDIES.items()}
 
 
 def tuning_seeds() -> tuple[int, int]:
@@ -195,14 +223,40 @@ def _plain(d: Any) -> Any:
     return d
 
 
+def rule() -> dict[str, Any]:
+    """The search rule of this script (its constants), as baseline_gains.json records it (without the caps)."""
+    return {"n_eval": N_EVAL, "n_global": N_GLOBAL, "n_rounds": N_ROUNDS, "n_local": N_LOCAL, "local_spreads": LOCAL_SPREADS,
+            "search_seed": SEARCH_SEED, "tuning_seeds": tuning_seeds(), "guard_factor": GUARD_FACTOR,
+            "cost": "mean over the tuning vehicles of ESI_x + ESI_y + ESI_z (steady windows)"}  # fmt: skip
+
+
+def gains_file_text(name: str, entry: dict[str, Any]) -> str:
+    """The paper vehicle's gains file of baseline ``name`` from its recorded entry of baseline_gains.json."""
+    best = entry["best"]
+    fixed = "; flown with " + ", ".join(f"{k} = {json.dumps(v)}" for k, v in entry["fixed"].items()) + " (not in this file)" if entry["fixed"] else ""
+    header = (f"{name} gains for the paper vehicle: the winner of experiments/tune_baselines.py (docs/baselines.md), its dataclass defaults",
+              f"python experiments/tune_baselines.py --only {name}   (rule and winner: experiments/baseline_gains.json)",
+              f"candidate #{best['index']} of {entry['candidates']} x {len(best['per_vehicle'])} flights ({entry['qualified']} qualified): "
+              f"cost (ESI x+y+z) {best['cost']:.6g}" + fixed)  # fmt: skip
+    return gains_toml(name, {k: tuple(v) if isinstance(v, list) else v for k, v in entry["overrides"].items()}, header)
+
+
+def _json(o: Any) -> Any:
+    """``o`` as it reads back from baseline_gains.json."""
+    return json.loads(json.dumps(_finite(o)))
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--processes", type=int, default=1)
-    ap.add_argument("--only", nargs="*", default=list(SPACES))
+    ap.add_argument("--only", nargs="+", default=list(STUDIES), choices=list(STUDIES), metavar="BASELINE",
+                    help="rerun only these baselines (" + ", ".join(STUDIES) + "): their entries and gains files are replaced, the others kept")
     ap.add_argument("--out", type=Path, default=Path(__file__).with_name("baseline_gains.json"), help="the winners (small, checked in)")
+    ap.add_argument("--gains-dir", type=Path, default=PAPER_GAINS_DIR, help="where the winners' gains files go (default: the paper vehicle's, quadctl/vehicles/gains/paper)")
     ap.add_argument("--log", type=Path, default=Path(__file__).resolve().parents[1] / "results" / "tune_baselines" / "baseline_gains_log.json",
-                    help="every candidate's row (regenerated, not checked in)")
+                    help="every candidate's row of the baselines run (regenerated, not checked in)")
     args = ap.parse_args()
+    only = [n for n in STUDIES if n in args.only]
 
     began = time.perf_counter()
     seeds = tuning_seeds()
@@ -212,14 +266,20 @@ def main() -> None:
     for seed, ref, cap in zip(seeds, refs, caps):
         print(f"vehicle seed {seed}: NDOB-AFNTSM ESI_pos {ref['esi_position']:.4f}; caps " + ", ".join(f"{u} {cap[u]:.1f}" for u in INPUTS))
     report: dict[str, Any] = {
-        "rule": {"n_eval": N_EVAL, "n_global": N_GLOBAL, "n_rounds": N_ROUNDS, "n_local": N_LOCAL, "local_spreads": LOCAL_SPREADS,
-                 "search_seed": SEARCH_SEED, "tuning_seeds": seeds, "guard_factor": GUARD_FACTOR,
-                 "cost": "mean over the tuning vehicles of ESI_x + ESI_y + ESI_z (steady windows)", "caps": caps},  # fmt: skip
+        "rule": {**rule(), "caps": caps},
         "reference_ndob_afntsm": {"esi_position": sum(r["esi_position"] for r in refs) / len(refs), "per_vehicle": refs},
-        "spaces": {n: [asdict(k) for k in SPACES[n][0]] for n in SPACES},
+        "spaces": {n: [asdict(k) for k in STUDIES[n].knobs] for n in STUDIES},
         "baselines": {},
     }
-    for name in args.only:
+    kept: dict[str, Any] = {}
+    if len(only) < len(STUDIES):  # a partial rerun joins the recorded entries of the others: only if they were tuned by this very rule
+        recorded = json.loads(args.out.read_text()) if args.out.is_file() else None
+        same = recorded is not None and all(recorded.get(k) == _json(report[k]) for k in ("rule", "reference_ndob_afntsm", "spaces"))
+        if not same:
+            raise SystemExit(f"--only {' '.join(only)}: {args.out} {'does not exist' if recorded is None else 'was written with another rule, NDOB-AFNTSM reference (guard caps) or spaces'}; "
+                             "rerun every baseline (no --only)")  # fmt: skip
+        kept = {n: recorded["baselines"][n] for n in STUDIES if n not in only and n in recorded["baselines"]}
+    for name in only:
         t = time.perf_counter()
         out = tune(name, ctx, args.processes)
         report["baselines"][name] = out
@@ -232,15 +292,21 @@ def main() -> None:
         print(table(out["rows"], 10))
     args.log.parent.mkdir(parents=True, exist_ok=True)
     args.log.write_text(json.dumps(_finite(report), indent=1) + "\n")
-    args.out.write_text(json.dumps(_finite(winners(report)), indent=1) + "\n")
-    print(f"\nwrote {args.out} and {args.log} ({time.perf_counter() - began:.0f} s)")
+    small = _json(winners(report))
+    small["baselines"] = {n: small["baselines"].get(n, kept.get(n)) for n in STUDIES if n in small["baselines"] or n in kept}
+    write_atomic(args.out, json.dumps(small, indent=1) + "\n")
+    files = [write_atomic(args.gains_dir / f"{name}.toml", gains_file_text(name, small["baselines"][name])) for name in only]
+    print(f"\nwrote {args.out}, {', '.join(map(str, files))} and {args.log} ({time.perf_counter() - began:.0f} s)")
+    print("the dataclass defaults must equal the gains files (tests/test_tuning.py); a moved default moves its golden flights (tests/golden/regenerate.py)")
 
 
 def winners(report: dict[str, Any]) -> dict[str, Any]:
-    """The report without every candidate's row: the rule, the reference, the spaces and each winner."""
+    """The report without every candidate's row: the rule, the reference, the spaces and each winner
+    (``overrides``: its gains file; ``fixed``: the settings flown beside them; ``gains``: all its gains)."""
     out = {k: report[k] for k in ("rule", "reference_ndob_afntsm", "spaces")}
     out["note"] = "the winners of experiments/tune_baselines.py; every candidate's row is in its --log (regenerated by running it)"
-    out["baselines"] = {name: {"best": b["best"], "gains": b["gains"], "candidates": len(b["rows"]), "qualified": sum(r["qualified"] for r in b["rows"])}
+    out["baselines"] = {name: {"best": b["best"], "overrides": STUDIES[name].fields(b["best"]["knobs"]), "fixed": STUDIES[name].fixed,
+                               "gains": b["gains"], "candidates": len(b["rows"]), "qualified": sum(r["qualified"] for r in b["rows"])}
                         for name, b in report["baselines"].items()}  # fmt: skip
     return out
 

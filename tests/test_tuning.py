@@ -233,3 +233,73 @@ def test_rank_command_flies_both_ways_from_the_recorded_studies(tmp_path, capsys
     for scen in ("crazyflie-1", "crazyflie-2"):  # on the Crazyflie the baselines' defaults are their study gains: the two ways agree
         for c in ("pid", "ntsmc", "tsmc", "fgtsmc"):
             assert rank[scen]["today"][c] == rank[scen]["one study"][c]
+
+
+# -- the paper vehicle's defaults: the grid study of experiments/tune_baselines.py (docs/baselines.md) --
+
+GRID_BASELINES = ("pid", "ntsmc", "tsmc", "fgtsmc")
+
+
+def _grid():
+    sys.path.insert(0, str(ROOT / "experiments"))
+    try:
+        import tune_baselines
+    finally:
+        sys.path.pop(0)
+    return tune_baselines, json.loads((ROOT / "experiments" / "baseline_gains.json").read_text())
+
+
+def test_the_recorded_grid_study_is_the_rule_of_the_script():
+    tb, recorded = _grid()
+    assert recorded["rule"] == {**tb._json(tb.rule()), "caps": recorded["rule"]["caps"]}  # seeds, budget, spreads, guard factor
+    assert recorded["spaces"] == tb._json({n: [dataclasses.asdict(k) for k in s.knobs] for n, s in tb.STUDIES.items()})
+    for ref, cap in zip(recorded["reference_ndob_afntsm"]["per_vehicle"], recorded["rule"]["caps"], strict=True):  # the guard: 3 x NDOB-AFNTSM's IADU
+        assert cap == {u: tb.GUARD_FACTOR * ref["iadu"][u] for u in tb.INPUTS}
+    assert list(recorded["baselines"]) == list(GRID_BASELINES)
+
+
+@pytest.mark.parametrize("name", GRID_BASELINES)
+def test_paper_gains_file_is_the_grid_studys_recorded_winner_and_the_dataclass_defaults(name):
+    from quadctl.vehicles import default_gain_overrides, get_vehicle
+
+    tb, recorded = _grid()
+    entry = recorded["baselines"][name]
+    best, study = entry["best"], tb.STUDIES[name]
+    assert best["qualified"] and best["index"] < entry["candidates"] == tb.N_EVAL
+    assert entry["overrides"] == tb._json(study.fields(best["knobs"])) and entry["fixed"] == tb._json(study.fixed)  # the winner's knobs -> its fields
+    assert entry["gains"] == tb._json(tb._plain(dataclasses.asdict(study.build(best["knobs"]))))
+    path = get_vehicle("paper").gains_file(name)
+    assert path == ROOT / "quadctl" / "vehicles" / "gains" / "paper" / f"{name}.toml"
+    assert path.read_text() == tb.gains_file_text(name, entry)  # the file is the recorded study output
+    loaded = default_gain_overrides("paper", name)  # what fly() applies for the paper vehicle
+    assert sorted(loaded) == sorted(entry["overrides"])
+    defaults = make_gains(name)
+    for field, value in loaded.items():  # the dataclass defaults are the file's values, exactly
+        assert getattr(defaults, field) == tuple(value), f"{name}Gains.{field} default {getattr(defaults, field)} != gains file {value}"
+    assert make_gains(name, **loaded) == defaults
+
+
+def test_ndob_afntsm_has_no_paper_gains_file_it_flies_the_papers_gains():
+    from quadctl.vehicles import default_gain_overrides, get_vehicle
+
+    assert get_vehicle("paper").gains_file("ndob-afntsm") is None and default_gain_overrides("paper", "ndob-afntsm") == {}
+
+
+def test_a_recorded_grid_winner_flies_its_recorded_cost_bitwise():
+    """FGTSMC's winner re-flown on the study's two tuning vehicles: the whole recorded row, bit for bit."""
+    tb, recorded = _grid()
+    best = recorded["baselines"]["fgtsmc"]["best"]
+    ctx = {"seeds": tuple(recorded["rule"]["tuning_seeds"]), "caps": recorded["rule"]["caps"]}
+    row = tb.evaluate("fgtsmc", [best["knobs"]], best["index"], ctx, 1)[0]
+    assert row["cost"] == best["cost"] and tb._json(row) == best
+
+
+def test_a_partial_grid_rerun_refuses_a_record_of_another_rule(tmp_path, monkeypatch, capsys):
+    tb, recorded = _grid()
+    recorded["rule"]["guard_factor"] = 2.0
+    out = tmp_path / "baseline_gains.json"
+    out.write_text(json.dumps(recorded))
+    monkeypatch.setattr(sys, "argv", ["tune_baselines.py", "--only", "tsmc", "--out", str(out), "--gains-dir", str(tmp_path), "--log", str(tmp_path / "log.json")])
+    with pytest.raises(SystemExit, match="was written with another rule.*rerun every baseline"):
+        tb.main()
+    assert not (tmp_path / "tsmc.toml").exists() and json.loads(out.read_text()) == recorded  # nothing flown past the reference, nothing written

@@ -9,8 +9,11 @@ in the MJCF: :func:`quadctl.params.params_from_model` reads them, and its ``<tex
 name="quadctl_vehicle">`` says which vehicle a compiled model is, so a perturbed draw of it
 (:class:`quadctl.params.VehicleParams` with ``name``) compiles the same file again.
 
-Built in: ``paper`` (Wei & Jiang 2023's 1.5 kg frame, models/quadrotor.xml) and ``crazyflie``
-(Bitcraze Crazyflie 2.x, models/crazyflie.xml; sources in the file and docs/vehicles.md). Users add
+Built in: ``paper`` (Wei & Jiang 2023's 1.5 kg frame, models/quadrotor.xml; the baselines' gains
+files gains/paper/ are the grid study of experiments/tune_baselines.py, equal to the dataclass
+defaults; NDOB-AFNTSM has none: it flies the paper's gains) and ``crazyflie`` (Bitcraze Crazyflie
+2.x, models/crazyflie.xml; sources in the file and docs/vehicles.md; gains/crazyflie/ from
+experiments/tune_studies.py). Users add
 theirs with :func:`register_vehicle` or the entry-point group ``quadctl.vehicles``.
 """
 
@@ -87,7 +90,7 @@ def default_gain_overrides(vehicle: str, controller: str) -> dict[str, Any]:
 
 
 register_vehicle(Vehicle(PAPER_VEHICLE, "Wei & Jiang (2023): 1.5 kg, J = (0.0211, 0.0212, 0.0366) kg m^2, eq. (76) limits",
-                         {"body": "quadrotor.xml", "rotors": "quadrotor_rotors.xml"}, ("1", "2")))  # fmt: skip
+                         {"body": "quadrotor.xml", "rotors": "quadrotor_rotors.xml"}, ("1", "2"), GAINS_DIR / PAPER_VEHICLE))  # fmt: skip
 register_vehicle(Vehicle("crazyflie", "Bitcraze Crazyflie 2.x: 27 g, J = (16.6, 16.7, 29.3) 1e-6 kg m^2 (Förster 2015), X frame d = 46 mm",
                          {"body": "crazyflie.xml"}, ("crazyflie-1", "crazyflie-2"), GAINS_DIR / "crazyflie"))  # fmt: skip
 
