@@ -303,3 +303,36 @@ def test_a_partial_grid_rerun_refuses_a_record_of_another_rule(tmp_path, monkeyp
     with pytest.raises(SystemExit, match="was written with another rule.*rerun every baseline"):
         tb.main()
     assert not (tmp_path / "tsmc.toml").exists() and json.loads(out.read_text()) == recorded  # nothing flown past the reference, nothing written
+
+
+def test_penalised_esi_is_the_guard_as_a_graded_penalty_by_hand():
+    from quadctl.tuning.objective import penalised
+
+    obj = Objective(roughness_cap=2.0, failed_esi=1000.0)
+    assert penalised(Score(0.3, 1.9, 0, 2, True), obj) == 0.3  # feasible: its ESI
+    assert penalised(Score(0.3, 2.0, 0, 2, True), obj) == 0.3  # on the cap: still feasible
+    assert penalised(Score(0.3, 2.02, 0, 2, False), obj) == pytest.approx(0.3 + 1000.0 * 0.01, rel=1e-12)  # 1 % over: +10
+    assert penalised(Score(0.3, 3.0, 0, 2, False), obj) > penalised(Score(0.3, 2.5, 0, 2, False), obj)  # graded: back toward the cap
+    assert penalised(Score(1000.0, math.inf, 2, 2, False), obj) == 1000.0  # every flight failed: failed_esi
+
+
+def test_cmaes_is_told_the_penalised_esi_and_tpe_the_esi_with_constraints(tmp_path):
+    pytest.importorskip("cmaes")
+    import optuna
+
+    from quadctl.tuning.objective import penalised
+    from quadctl.tuning.study import open_study
+
+    for sampler in ("cmaes", "tpe"):
+        config = _tiny(sampler=sampler, objective=Objective(roughness_cap=0.05))  # below every candidate's roughness: all infeasible
+        with FlightPool("serial") as pool:
+            outcome = run_study(config, tmp_path / f"{sampler}.db", pool)
+        trials = {t.number: t for t in open_study(config, tmp_path / f"{sampler}.db").get_trials(states=(optuna.trial.TrialState.COMPLETE,))}
+        assert len(outcome.candidates) == 4 and outcome.best is None  # the guard still chooses: no feasible winner
+        for c in outcome.candidates:
+            assert c.score.roughness > 0.05 and not c.score.feasible
+            told = trials[c.number].value
+            if sampler == "cmaes":
+                assert told == penalised(c.score, config.objective) and told > c.score.esi + 1000.0 * (c.score.roughness / 0.05 - 1.0) * 0.999
+            else:
+                assert told == c.score.esi and trials[c.number].constraints["roughness_over_cap"] > 0.0

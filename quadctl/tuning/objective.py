@@ -14,8 +14,9 @@
   PID, TSMC and FGTSMC make 0.9-1.8, NTSMC 7-10 and the paper-gain NDOB-AFNTSM 6.5-6.9, its yaw
   limit cycle at the 0.009 s step): chattering is not rewarded.
 
-Single-objective studies minimise ESI with the guard as Optuna's constraint; multi-objective ones
-minimise (ESI, roughness) and keep the Pareto front of the flights that did not fail.
+Single-objective studies minimise ESI with the guard as Optuna's constraint (TPE); CMA-ES takes no
+constraints, so it minimises the :func:`penalised` ESI instead (the guard as a graded penalty).
+Multi-objective ones minimise (ESI, roughness) and keep the Pareto front of the flights that did not fail.
 """
 
 from __future__ import annotations
@@ -82,3 +83,17 @@ def score(rows: Sequence[Mapping[str, Any]], objective: Objective, *, torque_max
     mean_rough = sum(rough) / len(rough) if rough else math.inf
     feasible = failed == 0 and mean_rough <= objective.roughness_cap
     return Score(esi=sum(esi) / len(esi), roughness=mean_rough, failed=failed, flights=len(rows), feasible=feasible)
+
+
+def penalised(s: Score, objective: Objective) -> float:
+    """The guard as a penalty, for a sampler without constraints (CMA-ES): the weighted ESI plus
+    ``failed_esi`` per relative excess of the roughness over the cap,
+    ESI + failed_esi * max(0, roughness - cap) / cap.
+
+    Failed flights are in the ESI already (each counts ``failed_esi``); the roughness term is graded, so
+    the sampler is pulled back inside the guard (1 % over the cap costs 10 m^2 s at the default 1000,
+    more than any flight that stays up makes), and it is 0 for every feasible candidate, whose value is
+    its ESI. The winner is still the feasible candidate of least ESI (the penalty steers, it does not
+    choose). All flights failed (roughness inf): the ESI alone, failed_esi."""
+    over = s.roughness - objective.roughness_cap
+    return s.esi + (objective.failed_esi * over / objective.roughness_cap if math.isfinite(over) and over > 0.0 else 0.0)

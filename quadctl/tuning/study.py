@@ -21,7 +21,7 @@ from typing import Any
 
 from quadctl.errors import ConfigError, require
 from quadctl.tuning.conditions import Conditions
-from quadctl.tuning.objective import Objective, Score, score
+from quadctl.tuning.objective import Objective, Score, penalised, score
 from quadctl.tuning.space import Knob, SearchSpace, overrides_from_factors, space_for
 
 MODES = ("single", "multi")
@@ -33,7 +33,7 @@ class StudyConfig:
     controller: str
     conditions: Conditions
     objective: Objective = Objective()
-    mode: str = "single"  # "single": ESI with the roughness guard as a constraint; "multi": (ESI, roughness)
+    mode: str = "single"  # "single": ESI with the roughness guard (TPE: a constraint; CMA-ES: a penalty); "multi": (ESI, roughness)
     sampler: str = "tpe"
     trials: int = 48
     batch: int = 8
@@ -124,7 +124,8 @@ def _sampler(config: StudyConfig, batch_index: int):
     seed = (config.seed * 1_000_003 + batch_index) % 2**32
     if config.sampler == "cmaes":
         return optuna.samplers.CmaEsSampler(seed=seed, n_startup_trials=config.startup)
-    # the guard reaches TPE as the trials' constraints (Trial.set_constraint, below); CMA-ES sees none
+    # the guard reaches TPE as the trials' constraints (Trial.set_constraint, below); CMA-ES takes none
+    # and is told the penalised ESI instead (told_values)
     return optuna.samplers.TPESampler(seed=seed, n_startup_trials=config.startup, multivariate=True, constant_liar=True)
 
 
@@ -202,11 +203,20 @@ def _evaluate(config: StudyConfig, study, trials: list, pool) -> int:
             at += len(flights)
         trial.set_user_attr("score", _finite(s.to_dict()))
         trial.set_user_attr("overrides", _plain(overrides))
-        if config.mode == "single":  # feasible when every value is <= 0
+        if config.mode == "single":  # feasible when every value is <= 0 (stored for inspection whatever the sampler)
             trial.set_constraint("failed_flights", float(s.failed))
             trial.set_constraint("roughness_over_cap", _big(s.roughness - config.objective.roughness_cap))
-        study.tell(trial, [s.esi] if config.mode == "single" else [s.esi, _big(s.roughness)])
+        study.tell(trial, told_values(config, s))
     return len(jobs)
+
+
+def told_values(config: StudyConfig, s: Score) -> list[float]:
+    """What the sampler is told: single mode the ESI (TPE: the guard is the trial's constraints) or, for
+    CMA-ES, which takes no constraints, the ESI with the guard as a penalty
+    (:func:`quadctl.tuning.objective.penalised`); multi mode (ESI, roughness)."""
+    if config.mode == "multi":
+        return [s.esi, _big(s.roughness)]
+    return [_big(penalised(s, config.objective)) if config.sampler == "cmaes" else s.esi]
 
 
 def candidates(config: StudyConfig, study) -> list[Candidate]:
