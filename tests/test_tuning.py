@@ -336,3 +336,19 @@ def test_cmaes_is_told_the_penalised_esi_and_tpe_the_esi_with_constraints(tmp_pa
                 assert told == penalised(c.score, config.objective) and told > c.score.esi + 1000.0 * (c.score.roughness / 0.05 - 1.0) * 0.999
             else:
                 assert told == c.score.esi and trials[c.number].constraints["roughness_over_cap"] > 0.0
+
+
+def test_rank_finds_the_checkouts_studies_from_any_folder_and_says_which_option_is_missing(tmp_path, monkeypatch, capsys):
+    from quadctl.tuning import rank
+
+    monkeypatch.chdir(tmp_path)  # outside the checkout: the default does not depend on the working folder
+    assert rank.studies_dir("crazyflie") == ROOT / "experiments" / "studies" / "crazyflie"
+    assert rank.studies_dir("paper", tmp_path) == tmp_path
+    assert main(["rank", "--studies", str(tmp_path / "nowhere"), "--scheduler", "serial"]) == 2
+    err = capsys.readouterr().err
+    assert "--studies must be a folder" in err and "nowhere" in err and len(err.strip().splitlines()) == 1
+    monkeypatch.setattr(rank, "CHECKOUT_STUDIES", tmp_path / "installed" / "experiments" / "studies")  # as from a wheel: no experiments/
+    assert main(["rank", "--vehicle", "paper", "--scheduler", "serial"]) == 2
+    err = capsys.readouterr().err
+    assert "--studies not given" in err and "give --studies DIR" in err and len(err.strip().splitlines()) == 1
+    assert main(["rank", "--vehicle", "nosuch", "--scheduler", "serial"]) == 2 and "unknown vehicle 'nosuch'" in capsys.readouterr().err

@@ -34,7 +34,7 @@ def add_tune_parser(sub) -> None:  # noqa: ANN001 - argparse's subparsers action
 def add_rank_parser(sub) -> None:  # noqa: ANN001
     p = sub.add_parser("rank", help="the paper's ranking three ways (paper gains vs tuned baselines; all tuned by one study; Pareto fronts)")
     p.add_argument("--vehicle", default="paper", help="paper (default) or crazyflie")
-    p.add_argument("--studies", type=Path, default=None, help="folder of the study results NAME.json (default experiments/studies/VEHICLE)")
+    p.add_argument("--studies", type=Path, default=None, help="folder of the study results NAME.json (default: experiments/studies/VEHICLE of quadctl's checkout, wherever it is run from)")
     p.add_argument("--samples", type=int, default=10, help="held-out Monte Carlo draws per scenario (default 10)")
     p.add_argument("--out", type=Path, default=Path("results/rank"), help="tables.md, rank.json and the Pareto figure (default results/rank)")
     p.add_argument("--scheduler", default="local", metavar="ADDRESS")
@@ -71,9 +71,9 @@ def cmd_tune(args: argparse.Namespace) -> int:
 
 def cmd_rank(args: argparse.Namespace) -> int:
     from quadctl.tuning.flights import FlightPool
-    from quadctl.tuning.rank import rank_vehicle
+    from quadctl.tuning.rank import rank_vehicle, studies_dir
 
-    studies = args.studies or Path("experiments/studies") / args.vehicle
+    studies = studies_dir(args.vehicle, args.studies)  # before a cluster starts
     with FlightPool(args.scheduler, n_workers=args.workers) as pool:
         began = wallclock.perf_counter()
         md = rank_vehicle(args.vehicle, studies, pool, samples=args.samples, out=args.out)

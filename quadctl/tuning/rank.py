@@ -26,6 +26,26 @@ from quadctl.tuning.evaluate import Entry, Summary, evaluate
 from quadctl.tuning.gainsfile import write_atomic
 
 WAYS = ("today", "one study")
+#: the recorded studies of a checkout (experiments/tune_studies.py): experiments/studies/VEHICLE beside the
+#: package, wherever quadctl is run from (an installed wheel carries none: then ``--studies DIR``)
+CHECKOUT_STUDIES = Path(__file__).resolve().parents[2] / "experiments" / "studies"
+
+
+def studies_dir(vehicle: str, studies: str | Path | None = None) -> Path:
+    """The folder of ``vehicle``'s study results: ``studies`` if given, else the checkout's
+    :data:`CHECKOUT_STUDIES`/VEHICLE; a missing folder is one line naming ``--studies``."""
+    from quadctl.vehicles import get_vehicle
+
+    get_vehicle(vehicle)  # an unknown vehicle is that error, not a missing folder
+    if studies is not None:
+        if not Path(studies).is_dir():
+            raise ConfigError(f"--studies must be a folder of study results NAME.json, got {str(studies)!r} (not a folder)")
+        return Path(studies)
+    default = CHECKOUT_STUDIES / vehicle
+    if not default.is_dir():
+        raise ConfigError(f"--studies not given and no recorded studies of vehicle {vehicle!r} at {str(default)!r} (quadctl not run from its checkout): "
+                          "give --studies DIR (python experiments/tune_studies.py writes them)")  # fmt: skip
+    return default
 
 
 def _study(studies: Path, controller: str, vehicle: str, mode: str) -> dict[str, Any]:
