@@ -80,6 +80,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     rep = sub.add_parser("reproduce", help="fly the paper's comparison and write tables (and figures) into --out")
     rep.add_argument("--out", type=Path, default=Path("results/reproduce"))
+    rep.add_argument("--vehicle", default="paper", help="a registered vehicle: paper (default) or crazyflie, flown on its own two scenarios (docs/vehicles.md); the paper's numbers exist for the paper vehicle only")
     rep.add_argument("--processes", type=int, default=None, help="parallel flights (default: all cores)")
     rep.add_argument("--quick", action="store_true", help="only the zoh timing and the origin start; small videos (320x240, 10 fps)")
     rep.add_argument("--no-video", action="store_true", help="skip the NDOB-AFNTSM videos (the slow part; .rrd recordings are still written)")
@@ -492,13 +493,22 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     from quadctl.bounds import check_processes
     from quadctl.reproduce import QUICK_VIDEO_OPTIONS, write_reproduction
 
+    from quadctl.errors import require
+    from quadctl.params import PAPER_VEHICLE
+    from quadctl.vehicles import get_vehicle
+
     processes = check_processes(args.processes, "--processes")
+    get_vehicle(args.vehicle)  # an unknown vehicle: one line, before any flight
+    for flag, on in (("--rate-study", args.rate_study), ("--decomposition", args.decomposition)):
+        require(not on or args.vehicle == PAPER_VEHICLE, flag, f"flown with --vehicle {PAPER_VEHICLE} (its study flies the paper's vehicle only)", args.vehicle)
     check_output(args.out, "--out", directory=True, need_bytes=(60 if args.quick else 200) * 2**20)
     if not args.no_video:
         from quadctl.gl_check import check_offscreen_gl
 
         check_offscreen_gl()
     kwargs = dict(timings=("zoh",), starts=("origin",), video_options=QUICK_VIDEO_OPTIONS) if args.quick else {}
+    if args.vehicle != PAPER_VEHICLE:
+        kwargs["vehicle"] = args.vehicle
     try:
         rep, path = write_reproduction(args.out, processes=processes, videos=not args.no_video, progress=not args.no_progress,
                                         rate_study=args.rate_study, decomposition=args.decomposition, **kwargs)
@@ -536,6 +546,7 @@ def _add_view_parser(sub) -> None:
     view = sub.add_parser("view", help="fly a controller live in dm_control's viewer (space: run/pause, backspace: reset)")
     view.add_argument("--controller", default="ndob-afntsm", help="a registered controller (default ndob-afntsm)")
     view.add_argument("--scenario", default="2", help="1, 2 (default), a registered name, or a scenario .toml file")
+    view.add_argument("--vehicle", default="paper", help="a registered vehicle: paper (default, the 1.5 kg frame) or crazyflie (docs/vehicles.md), as quadctl fly")
     view.add_argument("--start", default="origin", help="origin (default) or reference")
     view.add_argument("--seed", type=int, default=0, help="seed of the inertia draw (default 0), as quadctl fly")
     view.add_argument("--inertia-variation", type=float, default=0.3, help="per-axis uniform inertia variation (default 0.3)")
@@ -548,11 +559,14 @@ def _add_view_parser(sub) -> None:
 def cmd_view(args: argparse.Namespace) -> int:
     from quadctl.env.viewer import check_display
 
+    from quadctl.vehicles import get_vehicle
+
     width, height = _parse_size(args.size)
+    get_vehicle(args.vehicle)  # an unknown vehicle: one line, before the display is looked at
     check_display()  # before anything is built: no display is one line and exit 2
     from quadctl.env.viewer import view
 
-    view(args.controller, args.scenario, width=width, height=height, set_gains=_gain_settings(args) or None, start=args.start, seed=args.seed,
+    view(args.controller, args.scenario, width=width, height=height, set_gains=_gain_settings(args) or None, vehicle=args.vehicle, start=args.start, seed=args.seed,
          inertia_variation=args.inertia_variation, physics_dt=args.physics_dt, control_dt=args.control_dt)  # fmt: skip
     return 0
 

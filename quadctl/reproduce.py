@@ -20,6 +20,7 @@ from quadctl.batch import iter_flights
 from quadctl.controllers import controller_names
 from quadctl.metrics import ESI_STATES, UNITS
 from quadctl.paper_values import DISPLAY_NAMES, PAPER_ORDER, TABLE2_ESI, TABLE3_IADU, TABLE3_IAU
+from quadctl.params import PAPER_VEHICLE
 from quadctl.progress import progress_bar
 from quadctl.result import FlightResult
 from quadctl.tables import Column, Table, best, number
@@ -70,14 +71,22 @@ class ReproductionInterrupted(KeyboardInterrupt):
         self.finished, self.total = finished, total
 
 
-def run_reproduction(*, scenarios=("1", "2"), timings=("zoh", "fast"), starts=("origin", "reference"), processes=None, seed: int = 0,
-                     progress: bool = False, variant: bool = True) -> Reproduction:
+def run_reproduction(*, scenarios=None, timings=("zoh", "fast"), starts=("origin", "reference"), processes=None, seed: int = 0,
+                     progress: bool = False, variant: bool = True, vehicle: str = PAPER_VEHICLE) -> Reproduction:
     """Fly every controller on every scenario and timing from the default start ("origin"), and
     NDOB-AFNTSM from every start; with ``variant``, also NDOB-AFNTSM's paper-matched variant
     (:data:`PAPER_MATCHED`) on every scenario and timing from the default start; return the results and
-    the tables as markdown.
+    the tables as markdown. ``vehicle`` (quadctl.vehicles): ``scenarios`` default to its two paper
+    scenarios ("1", "2" for the paper vehicle; e.g. "crazyflie-1", "crazyflie-2"); for a vehicle other
+    than the paper's the paper has no numbers (its cells show —) and the paper-matched variant is not flown.
 
     Ctrl-C raises :class:`ReproductionInterrupted` carrying the flights finished so far."""
+    from quadctl.vehicles import get_vehicle
+
+    if scenarios is None:
+        scenarios = get_vehicle(vehicle).scenarios
+    variant = variant and vehicle == PAPER_VEHICLE
+    on = {} if vehicle == PAPER_VEHICLE else {"vehicle": vehicle}  # a paper-vehicle job stays as it was
     controllers = controllers_in_paper_order()
     keys, jobs = [], []
     for scen in scenarios:
@@ -85,7 +94,7 @@ def run_reproduction(*, scenarios=("1", "2"), timings=("zoh", "fast"), starts=("
             for start in starts:
                 for ctrl in controllers if start == starts[0] else ["ndob-afntsm"]:
                     keys.append((scen, timing, start, ctrl))
-                    jobs.append(dict(controller=ctrl, scenario=scen, start=start, seed=seed, **TIMINGS[timing]))
+                    jobs.append(dict(controller=ctrl, scenario=scen, start=start, seed=seed, **TIMINGS[timing], **on))
             if variant:
                 keys.append((scen, timing, starts[0], VARIANT_KEY))
                 jobs.append(dict(controller="ndob-afntsm", scenario=scen, start=starts[0], seed=seed, set_gains=dict(PAPER_MATCHED), **TIMINGS[timing]))
@@ -102,7 +111,7 @@ def run_reproduction(*, scenarios=("1", "2"), timings=("zoh", "fast"), starts=("
     ordered = {key: finished[key] for key in keys}  # job order, whatever order they finished in
     results = {k: r for k, r in ordered.items() if k[3] != VARIANT_KEY}
     variants = {(k[0], k[1]): r for k, r in ordered.items() if k[3] == VARIANT_KEY}
-    markdown = render_tables(results, scenarios, timings, starts, controllers)
+    markdown = render_tables(results, scenarios, timings, starts, controllers, vehicle)
     if variants:
         markdown += "\n" + render_variant(results, variants, scenarios, timings, starts[0])
     return Reproduction(results, markdown, variants)
@@ -131,12 +140,17 @@ def _table(title: str, rows: list[str], units: dict[str, str], controllers: list
         rank_ours = " < ".join(DISPLAY_NAMES.get(c, c) for c in common)
         rank_paper = " < ".join(DISPLAY_NAMES.get(c, c) for c in _ranking(theirs))
         paper_best_in_common = min(common, key=lambda c: mine[c]) if common else None
-        same = "yes" if paper_best_in_common == paper_best else "no"
-        table.rows.append([row, units[row], *cells, f"{DISPLAY_NAMES.get(best_c, best_c)} / {DISPLAY_NAMES.get(paper_best, paper_best)}", rank_ours, rank_paper, same])
+        same = "—" if not theirs else "yes" if paper_best_in_common == paper_best else "no"
+        table.rows.append([row, units[row], *cells, f"{DISPLAY_NAMES.get(best_c, best_c)} / {DISPLAY_NAMES.get(paper_best, paper_best) if theirs else '—'}", rank_ours, rank_paper, same])
     return [table.markdown()]
 
 
-def render_tables(results, scenarios, timings, starts, controllers) -> str:
+def _paper(table: dict, scen: str) -> dict:
+    """The paper's numbers of scenario ``scen`` ({} for a scenario it did not fly, e.g. another vehicle's)."""
+    return table.get(scen, {})
+
+
+def render_tables(results, scenarios, timings, starts, controllers, vehicle: str = PAPER_VEHICLE) -> str:
     out = [
         "# quadctl reproduction of Wei & Jiang (2023), Tables 2 and 3",
         "",
@@ -146,6 +160,8 @@ def render_tables(results, scenarios, timings, starts, controllers) -> str:
         "command held; `fast` = controller and physics every 0.0009 s (see docs/paper-notes.md).",
         "",
     ]
+    if vehicle != PAPER_VEHICLE:
+        out[-1:-1] = [f"Vehicle `{vehicle}` on its scaled scenarios (docs/vehicles.md): the paper flew only its 1.5 kg frame, so its cells are —."]
     for scen in scenarios:
         for timing in timings:
             start = starts[0]
@@ -156,18 +172,19 @@ def render_tables(results, scenarios, timings, starts, controllers) -> str:
             if status:
                 out += [f"Diverged flights: {status}", ""]
             esi = {c: m.esi for c, m in metrics.items()}
-            out += _table("Table 2: ESI", list(ESI_STATES), UNITS["esi"], controllers, esi, TABLE2_ESI[scen])
+            out += _table("Table 2: ESI", list(ESI_STATES), UNITS["esi"], controllers, esi, _paper(TABLE2_ESI, scen))
             iau = {c: m.iau for c, m in metrics.items()}
             iadu = {c: m.iadu for c, m in metrics.items()}
-            out += _table("Table 3: IAU", list(TORQUES), UNITS["iau"], controllers, iau, TABLE3_IAU[scen])
-            out += _table("Table 3: IADU", list(TORQUES), UNITS["iadu"], controllers, iadu, TABLE3_IADU[scen])
+            out += _table("Table 3: IAU", list(TORQUES), UNITS["iau"], controllers, iau, _paper(TABLE3_IAU, scen))
+            out += _table("Table 3: IADU", list(TORQUES), UNITS["iadu"], controllers, iadu, _paper(TABLE3_IADU, scen))
     out += ["## NDOB-AFNTSM against the paper, every start and timing", ""]
     columns = [Column("scenario", align="left"), Column("timing", align="left"), Column("start", align="left")]
     columns += [Column(f"ESI {s}", UNITS["esi"][s]) for s in ESI_STATES] + [Column(f"{k.upper()} {u}", UNITS[k][u]) for k in ("iau", "iadu") for u in TORQUES]
     ndob = Table("", columns, notes=["(×r) is ours / paper."])
     for scen in scenarios:
-        paper_row = [TABLE2_ESI[scen]["ndob-afntsm"][s] for s in ESI_STATES] + [TABLE3_IAU[scen]["ndob-afntsm"][u] for u in TORQUES] + [TABLE3_IADU[scen]["ndob-afntsm"][u] for u in TORQUES]
-        ndob.rows.append([scen, "paper", "—", *paper_row])
+        paper_row = [TABLE2_ESI[scen]["ndob-afntsm"][s] for s in ESI_STATES] + [TABLE3_IAU[scen]["ndob-afntsm"][u] for u in TORQUES] + [TABLE3_IADU[scen]["ndob-afntsm"][u] for u in TORQUES] if scen in TABLE2_ESI else None
+        if paper_row is not None:
+            ndob.rows.append([scen, "paper", "—", *paper_row])
         for timing in timings:
             for start in starts:
                 r = results.get((scen, timing, start, "ndob-afntsm"))
@@ -175,6 +192,9 @@ def render_tables(results, scenarios, timings, starts, controllers) -> str:
                     continue
                 m = r.metrics()
                 row = [m.esi[s] for s in ESI_STATES] + [m.iau[u] for u in TORQUES] + [m.iadu[u] for u in TORQUES]
+                if paper_row is None:
+                    ndob.rows.append([scen, timing, start, *row])
+                    continue
                 ratio = [a / b if b else math.nan for a, b in zip(row, paper_row)]
                 ndob.rows.append([scen, timing, start, *(f"{number(v)} (×{q:.2g})" for v, q in zip(row, ratio))])
     out.append(ndob.markdown())

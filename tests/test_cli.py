@@ -103,3 +103,55 @@ def test_fly_lists_what_it_wrote_and_writes_vector_figures(tmp_path, capsys):
     assert len(err) == 1 + len(pdfs) and pdfs and all(p.read_bytes()[:4] == b"%PDF" for p in pdfs)
     assert not list((tmp_path / "figs").glob(".*.tmp"))  # written atomically: no temporary left
     assert main(["fly", "--scenario", "1", "--dpi", "5", "--plot", str(tmp_path / "x")]) == 2
+
+
+def test_view_takes_the_vehicle_and_passes_it_to_the_viewer(monkeypatch, capsys):
+    import quadctl.env.viewer as viewer
+
+    seen = {}
+    monkeypatch.setattr(viewer, "check_display", lambda: None)
+    monkeypatch.setattr(viewer, "view", lambda controller, scenario, **kw: seen.update(kw, controller=controller, scenario=scenario))
+    assert main(["view", "--vehicle", "crazyflie", "--controller", "pid", "--scenario", "crazyflie-2"]) == 0
+    assert seen["vehicle"] == "crazyflie" and (seen["controller"], seen["scenario"]) == ("pid", "crazyflie-2")
+    assert main(["view", "--vehicle", "nosuch"]) == 2
+    err = capsys.readouterr().err
+    assert "unknown vehicle 'nosuch'" in err and len(err.strip().splitlines()) == 1
+
+
+def test_reproduce_takes_the_vehicle_and_refuses_the_paper_vehicles_studies_for_another(monkeypatch, tmp_path, capsys):
+    import quadctl.reproduce as reproduce
+
+    seen = {}
+
+    def fake(out, **kw):
+        seen.update(kw)
+        raise SystemExit(0)
+
+    monkeypatch.setattr(reproduce, "write_reproduction", fake)
+    with pytest.raises(SystemExit):
+        main(["reproduce", "--vehicle", "crazyflie", "--no-video", "--out", str(tmp_path)])
+    assert seen["vehicle"] == "crazyflie"
+    seen.clear()
+    with pytest.raises(SystemExit):
+        main(["reproduce", "--no-video", "--out", str(tmp_path)])
+    assert "vehicle" not in seen  # the paper vehicle's reproduction is called as before
+    for extra, flag in ((["--rate-study"], "--rate-study"), (["--decomposition"], "--decomposition"), ([], None)):
+        if flag is None:
+            assert main(["reproduce", "--vehicle", "nosuch", "--no-video", "--out", str(tmp_path)]) == 2
+            assert "unknown vehicle 'nosuch'" in capsys.readouterr().err
+            continue
+        assert main(["reproduce", "--vehicle", "crazyflie", "--no-video", *extra, "--out", str(tmp_path)]) == 2
+        err = capsys.readouterr().err
+        assert f"{flag} must be flown with --vehicle paper" in err and len(err.strip().splitlines()) == 1
+
+
+def test_a_crazyflie_reproduction_flies_its_own_scenarios_with_no_paper_numbers():
+    from quadctl.reproduce import run_reproduction
+
+    rep = run_reproduction(vehicle="crazyflie", scenarios=("crazyflie-1",), timings=("zoh",), starts=("origin",), processes=1)
+    assert {k[0] for k in rep.results} == {"crazyflie-1"} and not rep.variant  # no paper-matched variant: no paper numbers to match
+    assert all(r.info["nominal"]["name"] == "crazyflie" and r.info["nominal"]["mass"] < 0.1 for r in rep.results.values())
+    assert "Vehicle `crazyflie`" in rep.markdown and "## Scenario crazyflie-1" in rep.markdown
+    table2 = rep.markdown.split("Table 2: ESI")[1].split("Table 3")[0]
+    x_row = next(line for line in table2.splitlines() if line.startswith("| x "))
+    assert x_row.count("(—)") == 5 and "None" not in table2  # ours beside no paper value, for each of the five
