@@ -46,11 +46,14 @@ from quadctl.state import STATE as S
 @dataclass(frozen=True)
 class PidGains:
     """Tuned on the tuning flight of experiments/tune_baselines.py (docs/baselines.md): the paper gives none.
+    The defaults equal the study's recorded winner, quadctl/vehicles/gains/paper/pid.toml (what the
+    paper vehicle flies; tests/test_tuning.py checks the three agree).
 
     The search placed the poles of each loop on its nominal double integrator (mass 1 for the position,
     J for the attitude): kp = M w^2, kd = 2 zeta M w, ki = kappa M w^3, and chose w_position 5.175 rad/s, w_attitude
-    42.71 rad/s, zeta 1.526, kappa 0.01348 (experiments/baseline_gains.json), for the linear PD; kept for the
-    braking position loop (docs/baselines.md: re-running the search for it picks gains with a worse take-off).
+    42.71 rad/s, zeta 1.526, kappa 0.01348 (experiments/baseline_gains.json), for the linear PD (the study
+    flies braking_limit = False); kept for the braking position loop (docs/baselines.md: re-running the
+    search for it picks gains with a worse take-off).
     """
 
     # position loop, U* in m/s^2

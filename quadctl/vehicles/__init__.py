@@ -1,6 +1,6 @@
 """Vehicles by name: the MJCF model a flight compiles, the vehicle's own scenarios and default gains.
 
-``--vehicle NAME`` (fly, compare, montecarlo, tune, rank, ``quadctl.env.load(vehicle=)``) picks one. A
+``--vehicle NAME`` (fly, compare, montecarlo, tune, rank, view, reproduce, ``quadctl.env.load(vehicle=)``) picks one. A
 :class:`Vehicle` names its MJCF files per model variant ("body": U1..U4 at the centre of mass;
 "rotors": four rotors, where the vehicle has one), its flights of the paper's two scenarios, and a
 folder of gains files (``<controller>.toml``, the output of a recorded study, experiments/) that
