@@ -88,7 +88,8 @@ def test_a_vehicles_shipped_gains_are_the_defaults_fly_flies():
         overrides = default_gain_overrides("crazyflie", c)
         r = fly(c, "crazyflie-1", vehicle="crazyflie", duration=2.5)
         assert r.info["gains"] == gains_dict(make_gains(c, **overrides))
-        assert default_gain_overrides("paper", c) == {}  # the paper vehicle keeps the controllers' own defaults
+        paper = default_gain_overrides("paper", c)  # the paper vehicle: the grid study's files, equal to the dataclass defaults
+        assert bool(paper) == (c != "ndob-afntsm") and make_gains(c, **paper) == make_gains(c)  # NDOB-AFNTSM: the paper's gains, no file
     r = fly("pid", "crazyflie-1", vehicle="crazyflie", duration=2.5, set_gains={"kp_position": [1.0, 1.0, 1.0]})
     assert r.info["gains"]["kp_position"] == [1.0, 1.0, 1.0]  # --set still wins over the vehicle's file
 
