@@ -274,11 +274,13 @@ def main() -> None:
     kept: dict[str, Any] = {}
     if len(only) < len(STUDIES):  # a partial rerun joins the recorded entries of the others: only if they were tuned by this very rule
         recorded = json.loads(args.out.read_text()) if args.out.is_file() else None
-        same = recorded is not None and all(recorded.get(k) == _json(report[k]) for k in ("rule", "reference_ndob_afntsm", "spaces"))
+        kept_names = [n for n in STUDIES if n not in only]
+        same = recorded is not None and all(recorded.get(k) == _json(report[k]) for k in ("rule", "reference_ndob_afntsm")) and all(
+            recorded["spaces"].get(n) == _json(report["spaces"][n]) and n in recorded["baselines"] for n in kept_names)  # fmt: skip
         if not same:
-            raise SystemExit(f"--only {' '.join(only)}: {args.out} {'does not exist' if recorded is None else 'was written with another rule, NDOB-AFNTSM reference (guard caps) or spaces'}; "
+            raise SystemExit(f"--only {' '.join(only)}: {args.out} {'does not exist' if recorded is None else 'was written with another rule, NDOB-AFNTSM reference (guard caps), or other spaces of the baselines kept'}; "
                              "rerun every baseline (no --only)")  # fmt: skip
-        kept = {n: recorded["baselines"][n] for n in STUDIES if n not in only and n in recorded["baselines"]}
+        kept = {n: recorded["baselines"][n] for n in kept_names}  # a rerun baseline's space may be new (a changed law's knobs)
     for name in only:
         t = time.perf_counter()
         out = tune(name, ctx, args.processes)
