@@ -23,7 +23,7 @@ import numpy as np
 from quadctl.njit import njit
 
 from quadctl.controllers.base import CompiledController
-from quadctl.controllers.filters import CommandFilterGains, command_filter_advance, command_filter_coefficients, command_filter_output
+from quadctl.controllers.filters import CommandFilterGains, command_filter_advance, command_filter_coefficients, limited_filter_constants, limited_filter_output
 from quadctl.controllers.functions import clip, saturate
 from quadctl.controllers.saturation import VirtualLimits
 from quadctl.layout import index_layout, names_of, pack
@@ -85,9 +85,10 @@ LOOP_SIGNALS = tuple(s.name for s in LOOP_SIGNAL_SPEC)
 LOOP = index_layout("LoopMemory", LOOP_STATE + LOOP_SIGNALS)
 SIGNALS_START = len(LOOP_STATE)
 FILTER = ("a11", "a12", "a21", "a22", "b1", "b2", "inv_dt")
+FILTER_LIMIT = ("acc_max_phi", "acc_max_theta", "filter_k", "filter_decay")  # the acceleration-limited filter (filters.py)
 LOOP_PARAMS = index_layout(
     "LoopParams",
-    ("mass", "gravity", "dt", "thrust_min", "thrust_max", "torque_max_x", "torque_max_y", "torque_max_z", "ux_max", "uy_max", "uz_max", *FILTER),
+    ("mass", "gravity", "dt", "thrust_min", "thrust_max", "torque_max_x", "torque_max_y", "torque_max_z", "ux_max", "uy_max", "uz_max", *FILTER, *FILTER_LIMIT),
 )
 
 
@@ -101,12 +102,14 @@ def params_layout(typename: str, names: tuple[str, ...]) -> Any:
 
 
 @njit(cache=True)
-def _filter_output(m, i, u, p):
-    """The command filter whose state starts at m[i]: (value, mean rate, mean acceleration) for input u."""
+def _filter_output(m, i, u, p, a_max):
+    """The command filter whose state starts at m[i]: (value, mean rate, mean acceleration) for input u
+    (a_max: its acceleration limit, inf for the linear filter)."""
     if m[i + 2] == 0.0:  # starts at rest on its first input
         m[i], m[i + 1], m[i + 2] = u, 0.0, 1.0
     P = LOOP_PARAMS
-    rate, acc = command_filter_output(m[i], m[i + 1], u, p[P.a11], p[P.a12], p[P.a21], p[P.a22], p[P.b1], p[P.b2], p[P.inv_dt])
+    rate, acc = limited_filter_output(m[i], m[i + 1], u, p[P.a11], p[P.a12], p[P.a21], p[P.a22], p[P.b1], p[P.b2], p[P.inv_dt],
+                                      a_max, p[P.filter_k], p[P.filter_decay])  # fmt: skip
     return m[i], rate, acc
 
 
@@ -120,8 +123,8 @@ def loop_attitude_command(m, p, r):
     uxs, uys, uzs = m[L.ux_star], m[L.uy_star], m[L.uz_star]
     ux, uy, uz = saturate(uxs, p[P.ux_max]), saturate(uys, p[P.uy_max]), saturate(uzs, p[P.uz_max])
     phi_d, theta_d, u1s = attitude_from_virtual_inputs(ux, uy, uz, r[REFERENCE.psi], p[P.mass], p[P.gravity])
-    phi_c, dphi_c, ddphi_c = _filter_output(m, L.phi_x1, phi_d, p)
-    theta_c, dtheta_c, ddtheta_c = _filter_output(m, L.theta_x1, theta_d, p)
+    phi_c, dphi_c, ddphi_c = _filter_output(m, L.phi_x1, phi_d, p, p[P.acc_max_phi])
+    theta_c, dtheta_c, ddtheta_c = _filter_output(m, L.theta_x1, theta_d, p, p[P.acc_max_theta])
     m[L.ux], m[L.uy], m[L.uz] = ux, uy, uz
     m[L.phi_d], m[L.theta_d], m[L.u1_star] = phi_d, theta_d, u1s
     m[L.phi_c], m[L.dphi_c], m[L.ddphi_c] = phi_c, dphi_c, ddphi_c
@@ -141,11 +144,18 @@ def loop_torques(m, p, u1, u):
 
 @njit(cache=True)
 def loop_advance(m, p):
-    """Both command filters one step on, driven by this step's phi_d, theta_d."""
+    """Both command filters one step on, driven by this step's phi_d, theta_d (a limited filter: by the
+    mean rate and acceleration its output took for this step)."""
     L, P = LOOP, LOOP_PARAMS
-    a11, a12, a21, a22, b1, b2 = p[P.a11], p[P.a12], p[P.a21], p[P.a22], p[P.b1], p[P.b2]
-    m[L.phi_x1], m[L.phi_x2] = command_filter_advance(m[L.phi_x1], m[L.phi_x2], m[L.phi_d], a11, a12, a21, a22, b1, b2)
-    m[L.theta_x1], m[L.theta_x2] = command_filter_advance(m[L.theta_x1], m[L.theta_x2], m[L.theta_d], a11, a12, a21, a22, b1, b2)
+    a11, a12, a21, a22, b1, b2, dt = p[P.a11], p[P.a12], p[P.a21], p[P.a22], p[P.b1], p[P.b2], p[P.dt]
+    if math.isinf(p[P.acc_max_phi]):
+        m[L.phi_x1], m[L.phi_x2] = command_filter_advance(m[L.phi_x1], m[L.phi_x2], m[L.phi_d], a11, a12, a21, a22, b1, b2)
+    else:
+        m[L.phi_x1], m[L.phi_x2] = m[L.phi_x1] + m[L.dphi_c] * dt, m[L.phi_x2] + m[L.ddphi_c] * dt
+    if math.isinf(p[P.acc_max_theta]):
+        m[L.theta_x1], m[L.theta_x2] = command_filter_advance(m[L.theta_x1], m[L.theta_x2], m[L.theta_d], a11, a12, a21, a22, b1, b2)
+    else:
+        m[L.theta_x1], m[L.theta_x2] = m[L.theta_x1] + m[L.dtheta_c] * dt, m[L.theta_x2] + m[L.ddtheta_c] * dt
 
 
 @dataclass(frozen=True)
@@ -163,6 +173,8 @@ def loop_parameters(params: VehicleParams, dt: float, loop: LoopSettings) -> dic
     values = dict(mass=params.mass, gravity=params.gravity, dt=dt, thrust_min=lims.thrust_min, thrust_max=lims.thrust_max,
                   torque_max_x=tx, torque_max_y=ty, torque_max_z=tz, ux_max=v.ux_max, uy_max=v.uy_max, uz_max=v.uz_max)  # fmt: skip
     values.update(zip(FILTER, command_filter_coefficients(loop.attitude_filter, dt)))
+    a_max = loop.attitude_filter.acceleration_limit
+    values.update(zip(FILTER_LIMIT, (a_max, a_max, *limited_filter_constants(loop.attitude_filter, dt))))
     return values
 
 

@@ -11,6 +11,17 @@ acceleration handed out are their exact means over the coming hold interval, (x(
 on a ramp they converge to s and 0 exactly. (The instantaneous x2 and x2' at the sample, just after
 the staircase's jump, are biased on a ramp by about -s (wn dt)^2 / 8 and +s wn^2 dt / 2.)
 A forward-Euler filter would add a step-size-dependent bias to all three.
+
+Acceleration limit (optional, ``acceleration_limit`` a, rad/s^2; inf: the linear filter above). The same
+filter written as a velocity loop, x2' = 2 zeta wn (v_d - x2) with v_d = (wn / 2 zeta) (u - x1), is the
+linear one; the limited filter caps its acceleration at a and its velocity demand at the speed from
+which a stops within the remaining error (:func:`~quadctl.controllers.functions.braking_error`):
+    x2' = sat_a(2 zeta wn (v_d - x2)),  v_d = k e_b(u - x1, k, a),  k = wn / (2 zeta),
+so the filtered command (value, rate, acceleration) is one the attitude loop can follow with an
+acceleration of at most a, and it does not overshoot a step. Where |u - x1| <= a / k^2 and the linear
+step's mean acceleration is within a, the step is the exact linear one (bit for bit); elsewhere the
+velocity loop is stepped exactly toward v_d with the mean acceleration clipped to a, and x1 moves at
+constant acceleration over the step.
 """
 
 from __future__ import annotations
@@ -20,17 +31,28 @@ from dataclasses import dataclass
 import numpy as np
 from quadctl.njit import njit
 
-from quadctl.errors import require_positive
+import math
+
+from quadctl.controllers.functions import braking_error
+from quadctl.errors import require, require_positive
 
 
 @dataclass(frozen=True)
 class CommandFilterGains:
     natural_frequency: float = 40.0  # wn, rad/s: well above the attitude loop (phi = 15 rad/s, eq. (56))
     damping: float = 1.0  # zeta, critical
+    acceleration_limit: float = math.inf  # a, rad/s^2: the limited filter (module docstring); inf: linear
 
     def __post_init__(self) -> None:
         require_positive("natural_frequency", self.natural_frequency)
         require_positive("damping", self.damping)
+        require_acceleration_limit(self.acceleration_limit)
+
+
+def require_acceleration_limit(value: float) -> None:
+    """A positive number of rad/s^2, or inf (no limit)."""
+    require(isinstance(value, (int, float)) and not isinstance(value, bool) and value > 0.0 and not math.isnan(value),
+            "acceleration_limit", "> 0 rad/s^2 (inf: no limit)", value)  # fmt: skip
 
 
 def zoh_discretize(a: np.ndarray, b: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
@@ -67,6 +89,20 @@ def command_filter_output(x1, x2, u, a11, a12, a21, a22, b1, b2, inv_dt):
 
 
 @njit(cache=True)
+def limited_filter_output(x1, x2, u, a11, a12, a21, a22, b1, b2, inv_dt, a_max, k, decay):
+    """(mean rate, mean acceleration) over the coming step of the acceleration-limited filter (module
+    docstring); ``k`` = wn / (2 zeta), ``decay`` = exp(-2 zeta wn dt). a_max = inf: the linear filter."""
+    rate, acceleration = command_filter_output(x1, x2, u, a11, a12, a21, a22, b1, b2, inv_dt)
+    e = u - x1
+    if abs(acceleration) <= a_max and abs(e) * k * k <= a_max:
+        return rate, acceleration
+    v_d = k * braking_error(e, k, a_max)
+    acceleration = (v_d + (x2 - v_d) * decay - x2) * inv_dt  # the velocity loop's exact mean over the step
+    acceleration = a_max if acceleration > a_max else (-a_max if acceleration < -a_max else acceleration)
+    return x2 + 0.5 * acceleration / inv_dt, acceleration
+
+
+@njit(cache=True)
 def command_filter_advance(x1, x2, u, a11, a12, a21, a22, b1, b2):
     """The filter state one step on (exact ZOH discretization)."""
     return a11 * x1 + a12 * x2 + b1 * u, a21 * x1 + a22 * x2 + b2 * u
@@ -81,19 +117,32 @@ def command_filter_coefficients(gains: CommandFilterGains, dt: float) -> tuple[f
     return (*(float(v) for v in ad.ravel()), *(float(v) for v in bd.ravel()), 1.0 / dt)
 
 
+def limited_filter_constants(gains: CommandFilterGains, dt: float) -> tuple[float, float]:
+    """(k, decay) = (wn / (2 zeta), exp(-2 zeta wn dt)) of the limited filter's velocity loop."""
+    wn, zeta = gains.natural_frequency, gains.damping
+    return wn / (2.0 * zeta), math.exp(-2.0 * zeta * wn * dt)
+
+
 class CommandFilter:
-    """Second-order command filter on plain floats; starts at rest on its first input."""
+    """Second-order command filter on plain floats; starts at rest on its first input.
 
-    __slots__ = ("gains", "coefficients", "x1", "x2", "_started")
+    ``acceleration_limit`` (rad/s^2) overrides the gains' (the controllers derive theirs from the vehicle)."""
 
-    def __init__(self, gains: CommandFilterGains, dt: float) -> None:
+    __slots__ = ("gains", "coefficients", "x1", "x2", "_started", "a_max", "limited", "_rate", "_acc", "dt")
+
+    def __init__(self, gains: CommandFilterGains, dt: float, acceleration_limit: float | None = None) -> None:
         self.gains = gains
+        self.dt = float(dt)
         self.coefficients = command_filter_coefficients(gains, dt)
+        self.a_max = float(gains.acceleration_limit if acceleration_limit is None else acceleration_limit)
+        require_acceleration_limit(self.a_max)
+        self.limited = (*limited_filter_constants(gains, dt),)
         self.reset()
 
     def reset(self) -> None:
         self.x1 = self.x2 = 0.0
         self._started = False
+        self._rate = self._acc = 0.0
 
     def output(self, u: float) -> tuple[float, float, float]:
         """(value now, mean rate, mean acceleration over the coming step), given this step's input u
@@ -101,8 +150,13 @@ class CommandFilter:
         u = float(u)
         if not self._started:
             self.x1, self.x2, self._started = u, 0.0, True
-        rate, acceleration = command_filter_output(self.x1, self.x2, u, *self.coefficients)
+        rate, acceleration = limited_filter_output(self.x1, self.x2, u, *self.coefficients, self.a_max, *self.limited)
+        self._rate, self._acc = rate, acceleration
         return self.x1, rate, acceleration
 
     def advance(self, u: float) -> None:
-        self.x1, self.x2 = command_filter_advance(self.x1, self.x2, float(u), *self.coefficients[:6])
+        """One step on, driven by the input of the last :meth:`output` call (u, as the kernels)."""
+        if math.isinf(self.a_max):
+            self.x1, self.x2 = command_filter_advance(self.x1, self.x2, float(u), *self.coefficients[:6])
+        else:  # the step output() took: constant mean rate and acceleration over the step
+            self.x1, self.x2 = self.x1 + self._rate * self.dt, self.x2 + self._acc * self.dt

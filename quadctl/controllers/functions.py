@@ -40,6 +40,20 @@ def clip(u, low, high):
 
 
 @njit(cache=True)
+def braking_error(e, k, a_max):
+    """The error a proportional term sees so that kp e_b = -kd v(e), with v the velocity demand -k e
+    (k = kp/kd) capped at the speed sqrt(2 a_max (|e| - d/2)) from which a_max stops within |e|
+    beyond d = a_max / k^2 (value and slope continuous at d). a_max = inf leaves e unchanged.
+    Used by PID's position loop and by the acceleration-limited command filter (filters.py)."""
+    d = a_max / (k * k)
+    magnitude = abs(e)
+    if magnitude <= d:
+        return e
+    shaped = math.sqrt(2.0 * a_max * (magnitude - 0.5 * d)) / k
+    return shaped if e > 0.0 else -shaped
+
+
+@njit(cache=True)
 def switching(s, smooth, inv_width):
     """sign(sigma) of eqs. (31)/(32) and (56), or tanh(sigma / width) when ``smooth`` (1.0) is set."""
     if smooth != 0.0:

@@ -33,6 +33,7 @@ from dataclasses import dataclass, field
 from quadctl.njit import njit
 
 from quadctl.controllers.base import register
+from quadctl.controllers.functions import braking_error
 from quadctl.controllers.double_loop import LOOP, DoubleLoopController, LoopSettings, loop_advance, loop_attitude_command, loop_torques, memory_layout, params_layout
 from quadctl.controllers.sliding import AXES, AXES_ATT, AXES_POS, Triple
 from quadctl.errors import require, require_finite, require_positive
@@ -96,19 +97,6 @@ class PidGains:
 def pid_output(e, rate, ref_rate, ref_acc, integral, kp, ki, kd, c, f):
     """u = f r'' - kp e - ki I - kd (y' - c r')."""
     return f * ref_acc - kp * e - ki * integral - kd * (rate - c * ref_rate)
-
-
-@njit(cache=True)
-def braking_error(e, k, a_max):
-    """The error the proportional term sees so that kp e_b = -kd v(e), with v the velocity demand
-    -k e (k = kp/kd) capped at the speed sqrt(2 a_max (|e| - d/2)) from which a_max stops within |e|
-    beyond d = a_max / k^2 (value and slope continuous at d). a_max = inf leaves e unchanged."""
-    d = a_max / (k * k)
-    magnitude = abs(e)
-    if magnitude <= d:
-        return e
-    shaped = math.sqrt(2.0 * a_max * (magnitude - 0.5 * d)) / k
-    return shaped if e > 0.0 else -shaped
 
 
 @njit(cache=True)

@@ -118,8 +118,10 @@ class SlidingModeController(DoubleLoopController):
     memory, parameters, law_signals = M, P, SIGNALS
 
     def __init__(self, *, params: VehicleParams, dt: float, loop: LoopSettings, switch: Switching, surfaces: list[dict[str, float]],
-                 gains: list[dict[str, float]], nonsingular: bool, scheduler: FuzzyScheduler | None = None) -> None:  # fmt: skip
-        """``surfaces`` and ``gains``: per axis x, y, z, phi, theta, psi, the AXIS_SLOTS they set."""
+                 gains: list[dict[str, float]], nonsingular: bool, scheduler: FuzzyScheduler | None = None,
+                 loop_overrides: dict[str, float] | None = None) -> None:  # fmt: skip
+        """``surfaces`` and ``gains``: per axis x, y, z, phi, theta, psi, the AXIS_SLOTS they set;
+        ``loop_overrides``: loop slots the law sets itself (TSMC's filter acceleration limits)."""
         jxx, jyy, jzz = params.inertia
         values: dict[str, Any] = dict(
             nonsingular=float(nonsingular), fuzzy=float(scheduler is not None), smooth=switch.smooth, inv_width=switch.inv_width,
@@ -130,5 +132,6 @@ class SlidingModeController(DoubleLoopController):
         for i, a in enumerate(AXES):
             axis = {name: 0.0 for name in AXIS_SLOTS} | surfaces[i] | gains[i] | {"drag": drags[i], "inertia": inertias[i]}
             values.update({f"{name}_{a}": v for name, v in axis.items()})
+        values.update(loop_overrides or {})
         tail = np.concatenate([scheduler.sets, scheduler.table]) if scheduler is not None else np.zeros(0)
         super().__init__(params=params, dt=dt, loop=loop, gains=values, tail=tail)

@@ -18,6 +18,7 @@ the same compiled pieces one axis at a time for tests and exploration.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Protocol
 
@@ -171,9 +172,13 @@ class TsmcGains:
     switching: str = "tanh"
     boundary_layer: float = 1.0
     loop: LoopSettings = field(default_factory=LoopSettings)
+    # the roll and pitch command filters' acceleration capped at what the torque limit leaves the
+    # switching term (reference_acceleration_limits(), docs/baselines.md); False: the linear filter
+    feasible_reference: bool = True
 
     def __post_init__(self) -> None:
         check_sliding_gains(self, "k_position", "k_attitude")
+        require(isinstance(self.feasible_reference, bool), "feasible_reference", "true or false", self.feasible_reference)
         require(self.q < self.p, "q", f"< p = {self.p} (terminal surface: 0 < q/p < 1)", self.q)
         if self.e_min_position is not None:
             require_positive("e_min_position", self.e_min_position)
@@ -197,6 +202,26 @@ class TsmcGains:
         reaching_rate = min(self.k_attitude[0], self.k_attitude[1]) / self.boundary_layer  # 1/s
         return tuple((beta * r / reaching_rate) ** (1.0 / (1.0 - r)) for beta in self.beta_position)  # type: ignore[return-value]
 
+    def reference_acceleration_limits(self, params: VehicleParams) -> tuple[float, float]:
+        """The acceleration limit a of the roll and pitch command filters (filters.py), rad/s^2.
+
+        The attitude law asks J (phi_c'' + dde_eq - K switch(sigma)) (+ drag, coupling); TSMC's reaching
+        condition sigma sigma' <= -K |switch(sigma)| (Man & Yu) holds only while that torque is delivered.
+        The linear filter hands a 0.33 rad step of phi_d an acceleration of wn^2 0.33 = 528 rad/s^2, ten
+        times what |U2| <= 1 N m gives (eq. (76)); the clipped torque keeps the filter's braking and drops
+        its push, and sigma is left far off its surface with only K to bring it back. So the reference's
+        acceleration is kept within what the limit leaves after the switching term, on the nominal
+        model (what the controller knows):  a_i = tau_max,i / J_i - K_i  (42.7 and 42.5 rad/s^2 here).
+        A finite ``loop.attitude_filter.acceleration_limit`` overrides it; ``feasible_reference`` False
+        flies the linear filter."""
+        given = self.loop.attitude_filter.acceleration_limit
+        if not self.feasible_reference or not math.isinf(given):
+            return given, given
+        limits = tuple(tau / j - k for tau, j, k in zip(params.limits.torque_max[:2], params.inertia[:2], self.k_attitude[:2]))
+        for name, a in zip(("phi", "theta"), limits):
+            require(a > 0.0, f"k_attitude[{name}]", "below tau_max / J (the switching term alone would exceed the torque limit)", a)
+        return limits  # type: ignore[return-value]
+
 
 def terminal_surface_slots(beta: float, power: float, e_min: float) -> dict[str, float]:
     surf = TerminalSurface(beta, power, e_min)
@@ -212,7 +237,9 @@ class Tsmc(SlidingModeController):
         surfaces = [terminal_surface_slots(g.beta_position[i], r, guard[i]) for i in range(3)]
         surfaces += [terminal_surface_slots(g.beta_attitude[i], r, g.e_min_attitude) for i in range(3)]
         ks = [{"k": ConstantGain(k).k} for k in (*g.k_position, *g.k_attitude)]
-        super().__init__(params=params, dt=dt, loop=g.loop, switch=Switching(g.switching, g.boundary_layer), surfaces=surfaces, gains=ks, nonsingular=False)
+        a_phi, a_theta = g.reference_acceleration_limits(params)
+        super().__init__(params=params, dt=dt, loop=g.loop, switch=Switching(g.switching, g.boundary_layer), surfaces=surfaces, gains=ks, nonsingular=False,
+                         loop_overrides={"acc_max_phi": a_phi, "acc_max_theta": a_theta})  # fmt: skip
 
 
 __all__ = ["ConstantGain", "SlidingAttitudeLaw", "SlidingAxis", "Tsmc", "TsmcGains", "terminal_surface_slots"]

@@ -1,0 +1,40 @@
+"""TSMC before/after its feasible reference (docs/baselines.md, issue 15 item 4): the linear command
+filter (``feasible_reference=False``, the law before the fix) against the acceleration-limited one
+(the default), on scenarios/figure-eight-gusts.toml and on paper scenarios 1 and 2 from both starts at
+both timings ("zoh": control at the 0.009 s physics step; "fast": both at 0.0009 s). MuJoCo, seed 0.
+Prints a markdown table of ESI x, y, z and the largest |y - y_d| over the whole flight.
+
+    python experiments/tsmc_feasible_reference.py      # ~1 min, one process
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from quadctl.runner import fly
+from quadctl.resources import scenario_file
+
+TIMINGS = {"zoh": 0.009, "fast": 0.0009}
+LAWS = {"linear filter (before)": False, "feasible reference (after)": True}
+
+
+def cases() -> list[tuple[str, str, str, str]]:
+    """(label, scenario, start, timing)."""
+    out = [("figure-eight-gusts", str(scenario_file("figure-eight-gusts.toml")), "origin", timing) for timing in TIMINGS]
+    out += [(scen, scen, start, timing) for scen in ("1", "2") for start in ("origin", "reference") for timing in TIMINGS]
+    return out
+
+
+def main() -> None:
+    print("| scenario | start | timing | law | ESI x | ESI y | ESI z | max abs(y - y_d) (m) |")
+    print("|---|---|---|---|---|---|---|---|")
+    for label, scenario, start, timing in cases():
+        for law, feasible in LAWS.items():
+            r = fly("tsmc", scenario, start=start, physics_dt=TIMINGS[timing], set_gains={"feasible_reference": feasible})
+            esi = r.metrics().esi
+            ey = float(np.max(np.abs(r.position[:, 1] - r.reference_position[:, 1])))
+            print(f"| {label} | {start} | {timing} | {law} | {esi['x']:.4g} | {esi['y']:.4g} | {esi['z']:.4g} | {ey:.3g} |", flush=True)
+
+
+if __name__ == "__main__":
+    main()
