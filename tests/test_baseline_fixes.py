@@ -69,12 +69,96 @@ def test_pid_take_off_overshoot_is_bounded_by_the_braking_law():
     assert linear > 0.7
 
 
-def test_tsmc_excursion_at_the_stage_change_is_bounded_by_the_guard():
+def test_tsmc_excursion_at_the_stage_change_is_bounded_by_the_guard_and_removed_by_the_feasible_reference():
     """Scenario 1 from the reference: at 2 pi the x-velocity jump tilts the roll demand by 0.22 rad; with the
-    1 mm guard the terminal term (gain 17 1/s) saturated U_y for 2 s and y left by 0.999 m; with the
-    cascade-sized guard (lambda <= K_att / w) the excursion stays under 0.45 m (0.40 measured)."""
+    linear filter and the 1 mm guard y left by 0.999 m, with the cascade-sized guard (lambda <= K_att / w)
+    by 0.40 m; the feasible reference (the filter within the torque limit) keeps it at 0.011 m, with
+    either guard (0.012 m with 1 mm): the clipped feed-forward was the larger cause."""
     short = dataclasses.replace(get_scenario("1"), duration=12.0)
-    guarded = _window_max(fly("tsmc", short, start="reference"), 1, 2 * math.pi, 12.0)
-    old = _window_max(fly("tsmc", short, start="reference", gains=make_gains("tsmc", e_min_position=1e-3)), 1, 2 * math.pi, 12.0)
-    assert guarded < 0.45
-    assert old > 0.9
+
+    def excursion(**gains):
+        return _window_max(fly("tsmc", short, start="reference", gains=make_gains("tsmc", **gains)), 1, 2 * math.pi, 12.0)
+
+    assert excursion(e_min_position=1e-3, feasible_reference=False) > 0.9
+    assert excursion(feasible_reference=False) < 0.45
+    assert excursion() < 0.03
+    assert excursion(e_min_position=1e-3) < 0.03
+
+
+def _step_response(a_max: float, step: float, n: int = 200, dt: float = 0.009):
+    from quadctl.controllers.filters import CommandFilter, CommandFilterGains
+
+    f = CommandFilter(CommandFilterGains(), dt, acceleration_limit=a_max)
+    f.output(0.0)
+    f.advance(0.0)
+    out = []
+    for _ in range(n):
+        out.append(f.output(step))
+        f.advance(step)
+    return np.array(out)  # (value, mean rate, mean acceleration) per step
+
+
+def test_limited_command_filter_keeps_its_acceleration_and_does_not_overshoot():
+    """The 0.33 rad phi_d step of figure-eight-gusts at 6 s: the linear filter asks 150 rad/s^2 over the
+    first 9 ms step (528 rad/s^2 at its start); the limited one stays within a = 42.7 rad/s^2, reaches the
+    step without overshoot, and its value integrates its own rate (the state the kernels keep)."""
+    a = 42.7
+    linear, limited = _step_response(math.inf, -0.33), _step_response(a, -0.33)
+    assert np.abs(linear[:, 2]).max() > 140.0
+    assert np.abs(limited[:, 2]).max() <= a * (1 + 1e-12)
+    assert limited[:, 0].min() >= -0.33 * (1 + 2e-3)  # no overshoot beyond the braking's discretization (0.1 %)
+    assert limited[-1, 0] == pytest.approx(-0.33, abs=1e-6)
+    np.testing.assert_allclose(np.diff(limited[:, 0]), limited[:-1, 1] * 0.009, rtol=0, atol=1e-12)
+    # the fastest a-limited move of 0.33 rad takes 2 sqrt(0.33 / a) = 0.176 s; the braking-capped rate adds little
+    settle = 0.009 * np.argmax(np.abs(limited[:, 0] + 0.33) < 0.01 * 0.33)
+    assert 0.17 < settle < 0.35
+
+
+def test_limited_command_filter_is_the_linear_one_same_on_small_commands():
+    """Within a / k^2 and a, the exact linear (ZOH) step is taken: a 0.02 rad step (wn^2 0.02 = 32 < 42.7)
+    gives the linear filter's outputs to rounding (the limited state moves by its mean rate and acceleration)."""
+    linear, limited = _step_response(math.inf, 0.02), _step_response(42.7, 0.02)
+    np.testing.assert_allclose(limited, linear, rtol=0, atol=1e-13)
+    assert not np.array_equal(_step_response(42.7, 0.2), _step_response(math.inf, 0.2))  # 0.2 rad: the limit acts
+
+
+def test_tsmc_feasible_reference_limit_is_the_torque_limit_less_the_switching_term():
+    from quadctl.controllers.fgtsmc import FgtsmcGains
+    from quadctl.controllers.tsmc import feasible_reference_limits
+    from quadctl.runner import nominal_params
+
+    p = nominal_params()
+    g = TsmcGains()
+    for a, tau, j, k in zip(g.reference_acceleration_limits(p), p.limits.torque_max, p.inertia, g.k_attitude):
+        assert a == pytest.approx(tau / j - k, rel=1e-12)
+        assert 40.0 < a < 45.0  # 1 N m / 0.0211 kg m^2 - 4.66 rad/s^2
+    f = FgtsmcGains()
+    assert feasible_reference_limits(f.loop, True, p, f.k_max_attitude, "k")[0] == pytest.approx(1.0 / p.inertia[0] - f.k_max_attitude[0])
+    assert TsmcGains(feasible_reference=False).reference_acceleration_limits(p) == (math.inf, math.inf)
+    with pytest.raises(ConfigError, match="k_attitude"):
+        TsmcGains(k_attitude=(60.0, 60.0, 60.0)).reference_acceleration_limits(p)  # K alone above tau/J
+    with pytest.raises(ConfigError, match="acceleration_limit"):
+        make_gains("tsmc", **{"loop": dataclasses.replace(g.loop, attitude_filter=dataclasses.replace(g.loop.attitude_filter, acceleration_limit=-1.0))})
+
+
+def _world_y_error(controller: str, name: str, duration: float, start: float, feasible: bool) -> float:
+    from quadctl.resources import scenario_file
+
+    r = fly(controller, str(scenario_file(f"{name}.toml")), duration=duration, set_gains={"feasible_reference": feasible})
+    e = np.abs(r.position[:, 1] - r.reference_position[:, 1])
+    return float(e[r.time >= start].max())
+
+
+def test_tsmc_figure_eight_gusts_departure_removed_by_the_feasible_reference():
+    """figure-eight-gusts cut at 8 s (the departure starts with the figure-eight at 6 s). Linear filter:
+    max |y - y_d| after 6 s 6.97 m (9.71 m over the whole flight, ESI y 298); feasible reference:
+    0.048 m (0.98 m over the whole flight, at the 16 s turbulence beyond eq. (76); ESI y 2.22)."""
+    assert _world_y_error("tsmc", "figure-eight-gusts", 8.0, 6.0, True) < 0.1
+    assert _world_y_error("tsmc", "figure-eight-gusts", 8.0, 6.0, False) > 3.0
+
+
+def test_fgtsmc_waypoints_dryden_departure_removed_by_the_feasible_reference():
+    """waypoints-dryden cut at 12 s (the departure starts at 9.3 s, ESI y 145 over the full flight).
+    Linear filter: max |y - y_d| after 5 s 1.00 m; feasible reference: 0.148 m (ESI y 0.049)."""
+    assert _world_y_error("fgtsmc", "waypoints-dryden", 12.0, 5.0, True) < 0.2
+    assert _world_y_error("fgtsmc", "waypoints-dryden", 12.0, 5.0, False) > 0.6

@@ -20,7 +20,7 @@ from quadctl.controllers.double_loop import LoopSettings
 from quadctl.controllers.functions import Switching
 from quadctl.controllers.fuzzy import FuzzyScheduler, FuzzySystem, backward_rate, fuzzy_scheduled_gain
 from quadctl.controllers.sliding import SlidingModeController
-from quadctl.controllers.tsmc import Triple, check_sliding_gains, terminal_surface_slots
+from quadctl.controllers.tsmc import Triple, check_sliding_gains, feasible_reference_limits, terminal_surface_slots
 from quadctl.errors import require, require_positive
 from quadctl.params import VehicleParams
 
@@ -81,9 +81,13 @@ class FgtsmcGains:
     switching: str = "tanh"
     boundary_layer: float = 1.0
     loop: LoopSettings = field(default_factory=LoopSettings)
+    # as TSMC's: the command filters' acceleration within what the torque limit leaves K_max
+    # (tsmc.feasible_reference_limits, docs/baselines.md); False: the linear filter
+    feasible_reference: bool = True
 
     def __post_init__(self) -> None:
         check_sliding_gains(self, "k_max_position", "k_max_attitude")
+        require(isinstance(self.feasible_reference, bool), "feasible_reference", "true or false", self.feasible_reference)
         require(self.q < self.p, "q", f"< p = {self.p} (terminal surface: 0 < q/p < 1)", self.q)
         require(0.0 < self.k_min_fraction <= 1.0, "k_min_fraction", "in (0, 1]", self.k_min_fraction)
         for name in ("e_min_position", "e_min_attitude", "sigma_range_position", "dsigma_range_position",
@@ -101,12 +105,13 @@ class Fgtsmc(SlidingModeController):
         def gain(k_max: float, sigma_range: float, dsigma_range: float) -> dict[str, float]:
             return FuzzyScheduledGain(scheduler, g.k_min_fraction * k_max, k_max, sigma_range, dsigma_range, dt).slots()
 
+        a_max = feasible_reference_limits(g.loop, g.feasible_reference, params, g.k_max_attitude, "k_max_attitude")
         surfaces = [terminal_surface_slots(g.beta_position[i], r, g.e_min_position) for i in range(3)]
         surfaces += [terminal_surface_slots(g.beta_attitude[i], r, g.e_min_attitude) for i in range(3)]
         ks = [gain(g.k_max_position[i], g.sigma_range_position, g.dsigma_range_position) for i in range(3)]
         ks += [gain(g.k_max_attitude[i], g.sigma_range_attitude, g.dsigma_range_attitude) for i in range(3)]
         super().__init__(params=params, dt=dt, loop=g.loop, switch=Switching(g.switching, g.boundary_layer), surfaces=surfaces,
-                         gains=ks, nonsingular=False, scheduler=scheduler)  # fmt: skip
+                         gains=ks, nonsingular=False, scheduler=scheduler, loop_overrides=dict(zip(("acc_max_phi", "acc_max_theta"), a_max)))  # fmt: skip
 
 
 __all__ = ["Fgtsmc", "FgtsmcGains", "FuzzyScheduledGain"]

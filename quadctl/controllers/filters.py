@@ -19,7 +19,7 @@ which a stops within the remaining error (:func:`~quadctl.controllers.functions.
     x2' = sat_a(2 zeta wn (v_d - x2)),  v_d = k e_b(u - x1, k, a),  k = wn / (2 zeta),
 so the filtered command (value, rate, acceleration) is one the attitude loop can follow with an
 acceleration of at most a, and it does not overshoot a step. Where |u - x1| <= a / k^2 and the linear
-step's mean acceleration is within a, the step is the exact linear one (bit for bit); elsewhere the
+step's mean acceleration is within a, the step is the exact linear one (to rounding; a = inf: bit for bit); elsewhere the
 velocity loop is stepped exactly toward v_d with the mean acceleration clipped to a, and x1 moves at
 constant acceleration over the step.
 """

@@ -203,24 +203,30 @@ class TsmcGains:
         return tuple((beta * r / reaching_rate) ** (1.0 / (1.0 - r)) for beta in self.beta_position)  # type: ignore[return-value]
 
     def reference_acceleration_limits(self, params: VehicleParams) -> tuple[float, float]:
-        """The acceleration limit a of the roll and pitch command filters (filters.py), rad/s^2.
+        """The roll and pitch command filters' acceleration limit: :func:`feasible_reference_limits`."""
+        return feasible_reference_limits(self.loop, self.feasible_reference, params, self.k_attitude, "k_attitude")
 
-        The attitude law asks J (phi_c'' + dde_eq - K switch(sigma)) (+ drag, coupling); TSMC's reaching
-        condition sigma sigma' <= -K |switch(sigma)| (Man & Yu) holds only while that torque is delivered.
-        The linear filter hands a 0.33 rad step of phi_d an acceleration of wn^2 0.33 = 528 rad/s^2, ten
-        times what |U2| <= 1 N m gives (eq. (76)); the clipped torque keeps the filter's braking and drops
-        its push, and sigma is left far off its surface with only K to bring it back. So the reference's
-        acceleration is kept within what the limit leaves after the switching term, on the nominal
-        model (what the controller knows):  a_i = tau_max,i / J_i - K_i  (42.7 and 42.5 rad/s^2 here).
-        A finite ``loop.attitude_filter.acceleration_limit`` overrides it; ``feasible_reference`` False
-        flies the linear filter."""
-        given = self.loop.attitude_filter.acceleration_limit
-        if not self.feasible_reference or not math.isinf(given):
-            return given, given
-        limits = tuple(tau / j - k for tau, j, k in zip(params.limits.torque_max[:2], params.inertia[:2], self.k_attitude[:2]))
-        for name, a in zip(("phi", "theta"), limits):
-            require(a > 0.0, f"k_attitude[{name}]", "below tau_max / J (the switching term alone would exceed the torque limit)", a)
-        return limits  # type: ignore[return-value]
+
+def feasible_reference_limits(loop: LoopSettings, feasible: bool, params: VehicleParams, k_attitude: Triple, k_name: str) -> tuple[float, float]:
+    """The acceleration limit a of the roll and pitch command filters (filters.py), rad/s^2.
+
+    The attitude law asks J (phi_c'' + dde_eq - K switch(sigma)) (+ drag, coupling); the reaching
+    condition sigma sigma' <= -K |switch(sigma)| of the terminal sliding mode (Man & Yu: the switching
+    term dominates what the equivalent control leaves) holds only while that torque is delivered. The
+    linear filter hands a 0.33 rad step of phi_d an acceleration of wn^2 0.33 = 528 rad/s^2, ten times
+    what |U2| <= 1 N m gives (eq. (76)); the clipped torque keeps the filter's braking and drops its
+    push, and sigma is left far off its surface with only K to bring it back. So the reference's
+    acceleration is kept within what the torque limit leaves after the switching term, on the nominal
+    model (what the controller knows):  a_i = tau_max,i / J_i - K_i  (TSMC: 42.7 and 42.5 rad/s^2;
+    FGTSMC with K = K_max: 26.9 and 26.7). A finite ``loop.attitude_filter.acceleration_limit``
+    overrides it; ``feasible`` False flies the linear filter (docs/baselines.md)."""
+    given = loop.attitude_filter.acceleration_limit
+    if not feasible or not math.isinf(given):
+        return given, given
+    limits = tuple(tau / j - k for tau, j, k in zip(params.limits.torque_max[:2], params.inertia[:2], k_attitude[:2]))
+    for name, a in zip(("phi", "theta"), limits):
+        require(a > 0.0, f"{k_name}[{name}]", "below tau_max / J (the switching term alone would exceed the torque limit)", a)
+    return limits  # type: ignore[return-value]
 
 
 def terminal_surface_slots(beta: float, power: float, e_min: float) -> dict[str, float]:
@@ -242,4 +248,4 @@ class Tsmc(SlidingModeController):
                          loop_overrides={"acc_max_phi": a_phi, "acc_max_theta": a_theta})  # fmt: skip
 
 
-__all__ = ["ConstantGain", "SlidingAttitudeLaw", "SlidingAxis", "Tsmc", "TsmcGains", "terminal_surface_slots"]
+__all__ = ["feasible_reference_limits", "ConstantGain", "SlidingAttitudeLaw", "SlidingAxis", "Tsmc", "TsmcGains", "terminal_surface_slots"]
