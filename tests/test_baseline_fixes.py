@@ -122,6 +122,20 @@ def test_limited_command_filter_is_the_linear_one_same_on_small_commands():
     assert not np.array_equal(_step_response(42.7, 0.2), _step_response(math.inf, 0.2))  # 0.2 rad: the limit acts
 
 
+def test_fgtsmc_guard_is_the_cascade_rule_at_its_gain_on_the_surface():
+    from quadctl.controllers.fgtsmc import FgtsmcGains
+
+    g = FgtsmcGains()
+    r = g.q / g.p
+    rate = g.k_min_fraction * min(g.k_max_attitude[:2]) / g.boundary_layer  # K_min / w, 4.1 1/s
+    for beta, e_min in zip(g.beta_position, g.position_guard()):
+        assert beta * r * e_min ** (r - 1.0) == pytest.approx(rate, rel=1e-12)
+    assert 0.05 < g.position_guard()[0] < 0.08  # 6.3 cm with the tuned gains
+    assert FgtsmcGains(e_min_position=1e-3).position_guard() == (1e-3,) * 3
+    with pytest.raises(ConfigError, match="e_min_position"):
+        FgtsmcGains(e_min_position=0.0)
+
+
 def test_tsmc_feasible_reference_limit_is_the_torque_limit_less_the_switching_term():
     from quadctl.controllers.fgtsmc import FgtsmcGains
     from quadctl.controllers.tsmc import feasible_reference_limits
@@ -133,18 +147,21 @@ def test_tsmc_feasible_reference_limit_is_the_torque_limit_less_the_switching_te
         assert a == pytest.approx(tau / j - k, rel=1e-12)
         assert 40.0 < a < 45.0  # 1 N m / 0.0211 kg m^2 - 4.66 rad/s^2
     f = FgtsmcGains()
-    assert feasible_reference_limits(f.loop, True, p, f.k_max_attitude, "k")[0] == pytest.approx(1.0 / p.inertia[0] - f.k_max_attitude[0])
+    assert feasible_reference_limits(f.loop, True, p, f.k_max_attitude)[0] == pytest.approx(1.0 / p.inertia[0] - f.k_max_attitude[0])
     assert TsmcGains(feasible_reference=False).reference_acceleration_limits(p) == (math.inf, math.inf)
-    with pytest.raises(ConfigError, match="k_attitude"):
-        TsmcGains(k_attitude=(60.0, 60.0, 60.0)).reference_acceleration_limits(p)  # K alone above tau/J
+    strong = TsmcGains(k_attitude=(60.0, 60.0, 60.0)).reference_acceleration_limits(p)  # K alone above tau/J
+    assert strong[0] == pytest.approx(0.5 / p.inertia[0], rel=1e-12)  # the floor: half the authority
     with pytest.raises(ConfigError, match="acceleration_limit"):
         make_gains("tsmc", **{"loop": dataclasses.replace(g.loop, attitude_filter=dataclasses.replace(g.loop.attitude_filter, acceleration_limit=-1.0))})
 
 
 def _world_y_error(controller: str, name: str, duration: float, start: float, feasible: bool) -> float:
+    """max |y - y_d| after ``start`` s; ``feasible`` False: the law before issue 15's last round (the
+    linear command filter; FGTSMC also its 1 mm position guard)."""
     from quadctl.resources import scenario_file
 
-    r = fly(controller, str(scenario_file(f"{name}.toml")), duration=duration, set_gains={"feasible_reference": feasible})
+    before = {"feasible_reference": False} | ({"e_min_position": 1e-3} if controller == "fgtsmc" else {})
+    r = fly(controller, str(scenario_file(f"{name}.toml")), duration=duration, set_gains={} if feasible else before)
     e = np.abs(r.position[:, 1] - r.reference_position[:, 1])
     return float(e[r.time >= start].max())
 
@@ -159,6 +176,7 @@ def test_tsmc_figure_eight_gusts_departure_removed_by_the_feasible_reference():
 
 def test_fgtsmc_waypoints_dryden_departure_removed_by_the_feasible_reference():
     """waypoints-dryden cut at 12 s (the departure starts at 9.3 s, ESI y 145 over the full flight).
-    Linear filter: max |y - y_d| after 5 s 1.00 m; feasible reference: 0.148 m (ESI y 0.049)."""
-    assert _world_y_error("fgtsmc", "waypoints-dryden", 12.0, 5.0, True) < 0.2
+    Linear filter and 1 mm guard: max |y - y_d| after 5 s 1.00 m; feasible reference and cascade-sized
+    guard: 0.060 m (ESI y 0.022 over the full flight)."""
+    assert _world_y_error("fgtsmc", "waypoints-dryden", 12.0, 5.0, True) < 0.12
     assert _world_y_error("fgtsmc", "waypoints-dryden", 12.0, 5.0, False) > 0.6

@@ -20,7 +20,7 @@ from quadctl.controllers.double_loop import LoopSettings
 from quadctl.controllers.functions import Switching
 from quadctl.controllers.fuzzy import FuzzyScheduler, FuzzySystem, backward_rate, fuzzy_scheduled_gain
 from quadctl.controllers.sliding import SlidingModeController
-from quadctl.controllers.tsmc import Triple, check_sliding_gains, feasible_reference_limits, terminal_surface_slots
+from quadctl.controllers.tsmc import Triple, cascade_guard, check_sliding_gains, feasible_reference_limits, terminal_surface_slots
 from quadctl.errors import require, require_positive
 from quadctl.params import VehicleParams
 
@@ -66,7 +66,9 @@ class FgtsmcGains:
     beta_attitude: Triple = (1.132104, 1.132104, 1.132104)  # beta, rad^(1 - q/p)/s
     p: int = 5  # odd
     q: int = 3  # odd, q < p
-    e_min_position: float = 1e-3  # m, the singularity guard of TerminalSurface
+    # |e| clamped below at e_min in beta r |e|^(r-1) de (the singularity guard). None for the position
+    # axes: TSMC's cascade rule (position_guard()); a number overrides it (1e-3: the law before issue 15)
+    e_min_position: float | None = None  # m
     e_min_attitude: float = 1e-3  # rad
     # fuzzy-scheduled switching gain K in [k_min_fraction K_max, K_max]
     k_max_position: Triple = (10.517218, 10.517218, 10.517218)  # K_max, m/s^2
@@ -90,9 +92,22 @@ class FgtsmcGains:
         require(isinstance(self.feasible_reference, bool), "feasible_reference", "true or false", self.feasible_reference)
         require(self.q < self.p, "q", f"< p = {self.p} (terminal surface: 0 < q/p < 1)", self.q)
         require(0.0 < self.k_min_fraction <= 1.0, "k_min_fraction", "in (0, 1]", self.k_min_fraction)
-        for name in ("e_min_position", "e_min_attitude", "sigma_range_position", "dsigma_range_position",
+        if self.e_min_position is not None:
+            require_positive("e_min_position", self.e_min_position)
+        for name in ("e_min_attitude", "sigma_range_position", "dsigma_range_position",
                      "sigma_range_attitude", "dsigma_range_attitude"):  # fmt: skip
             require_positive(name, getattr(self, name))
+
+    def position_guard(self) -> Triple:
+        """e_min of each position axis: given, or TSMC's cascade rule (:meth:`TsmcGains.position_guard`)
+        with the attitude reaching rate K / w at the fuzzy gain on the surface, K_min = k_min_fraction
+        K_max (rule ZO x ZO): the guard acts near the position surface, where the attitude loop sits near
+        its own. 6.3 cm with the tuned gains (1 mm before issue 15: a 21.6 1/s velocity gain that, with
+        the feasible reference's slower tilt, limit-cycled the pitch after the take-off and the steps)."""
+        if self.e_min_position is not None:
+            return (self.e_min_position,) * 3
+        k_min = self.k_min_fraction * min(self.k_max_attitude[0], self.k_max_attitude[1])
+        return cascade_guard(self.beta_position, self.q / self.p, k_min / self.boundary_layer)
 
 
 @register("fgtsmc", FgtsmcGains, "terminal sliding mode with a fuzzy gain-scheduled switching gain (Eltayeb 2019; Yang & Yan 2016)")
@@ -105,8 +120,9 @@ class Fgtsmc(SlidingModeController):
         def gain(k_max: float, sigma_range: float, dsigma_range: float) -> dict[str, float]:
             return FuzzyScheduledGain(scheduler, g.k_min_fraction * k_max, k_max, sigma_range, dsigma_range, dt).slots()
 
-        a_max = feasible_reference_limits(g.loop, g.feasible_reference, params, g.k_max_attitude, "k_max_attitude")
-        surfaces = [terminal_surface_slots(g.beta_position[i], r, g.e_min_position) for i in range(3)]
+        a_max = feasible_reference_limits(g.loop, g.feasible_reference, params, g.k_max_attitude)
+        guard = g.position_guard()
+        surfaces = [terminal_surface_slots(g.beta_position[i], r, guard[i]) for i in range(3)]
         surfaces += [terminal_surface_slots(g.beta_attitude[i], r, g.e_min_attitude) for i in range(3)]
         ks = [gain(g.k_max_position[i], g.sigma_range_position, g.dsigma_range_position) for i in range(3)]
         ks += [gain(g.k_max_attitude[i], g.sigma_range_attitude, g.dsigma_range_attitude) for i in range(3)]

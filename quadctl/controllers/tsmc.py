@@ -198,16 +198,21 @@ class TsmcGains:
         """
         if self.e_min_position is not None:
             return (self.e_min_position,) * 3
-        r = self.q / self.p
-        reaching_rate = min(self.k_attitude[0], self.k_attitude[1]) / self.boundary_layer  # 1/s
-        return tuple((beta * r / reaching_rate) ** (1.0 / (1.0 - r)) for beta in self.beta_position)  # type: ignore[return-value]
+        return cascade_guard(self.beta_position, self.q / self.p, min(self.k_attitude[0], self.k_attitude[1]) / self.boundary_layer)
 
     def reference_acceleration_limits(self, params: VehicleParams) -> tuple[float, float]:
         """The roll and pitch command filters' acceleration limit: :func:`feasible_reference_limits`."""
-        return feasible_reference_limits(self.loop, self.feasible_reference, params, self.k_attitude, "k_attitude")
+        return feasible_reference_limits(self.loop, self.feasible_reference, params, self.k_attitude)
 
 
-def feasible_reference_limits(loop: LoopSettings, feasible: bool, params: VehicleParams, k_attitude: Triple, k_name: str) -> tuple[float, float]:
+def cascade_guard(beta_position: Triple, r: float, reaching_rate: float) -> Triple:
+    """e_min = (beta r / reaching_rate)^(1 / (1 - r)) per position axis: where the terminal surface's
+    local velocity-error gain beta r e_min^(r-1) equals the attitude loop's reaching rate (1/s)
+    (:meth:`TsmcGains.position_guard`; FGTSMC's with its gain on the surface)."""
+    return tuple((beta * r / reaching_rate) ** (1.0 / (1.0 - r)) for beta in beta_position)  # type: ignore[return-value]
+
+
+def feasible_reference_limits(loop: LoopSettings, feasible: bool, params: VehicleParams, k_attitude: Triple) -> tuple[float, float]:
     """The acceleration limit a of the roll and pitch command filters (filters.py), rad/s^2.
 
     The attitude law asks J (phi_c'' + dde_eq - K switch(sigma)) (+ drag, coupling); the reaching
@@ -217,16 +222,16 @@ def feasible_reference_limits(loop: LoopSettings, feasible: bool, params: Vehicl
     what |U2| <= 1 N m gives (eq. (76)); the clipped torque keeps the filter's braking and drops its
     push, and sigma is left far off its surface with only K to bring it back. So the reference's
     acceleration is kept within what the torque limit leaves after the switching term, on the nominal
-    model (what the controller knows):  a_i = tau_max,i / J_i - K_i  (TSMC: 42.7 and 42.5 rad/s^2;
-    FGTSMC with K = K_max: 26.9 and 26.7). A finite ``loop.attitude_filter.acceleration_limit``
-    overrides it; ``feasible`` False flies the linear filter (docs/baselines.md)."""
+    model (what the controller knows):  a_i = max(tau_max,i / J_i - K_i, tau_max,i / (2 J_i))
+    (TSMC: 42.7 and 42.5 rad/s^2; FGTSMC with K = K_max: 26.9 and 26.7). The floor, half the authority,
+    applies only where K > tau / 2J: there the switching term saturates the torque by itself once
+    |sigma| is near the boundary layer, and a reference left no acceleration could not move at all
+    (the tuning searches reach such K). A finite ``loop.attitude_filter.acceleration_limit`` overrides
+    it; ``feasible`` False flies the linear filter (docs/baselines.md)."""
     given = loop.attitude_filter.acceleration_limit
     if not feasible or not math.isinf(given):
         return given, given
-    limits = tuple(tau / j - k for tau, j, k in zip(params.limits.torque_max[:2], params.inertia[:2], k_attitude[:2]))
-    for name, a in zip(("phi", "theta"), limits):
-        require(a > 0.0, f"{k_name}[{name}]", "below tau_max / J (the switching term alone would exceed the torque limit)", a)
-    return limits  # type: ignore[return-value]
+    return tuple(max(tau / j - k, 0.5 * tau / j) for tau, j, k in zip(params.limits.torque_max[:2], params.inertia[:2], k_attitude[:2]))  # type: ignore[return-value]
 
 
 def terminal_surface_slots(beta: float, power: float, e_min: float) -> dict[str, float]:
@@ -248,4 +253,4 @@ class Tsmc(SlidingModeController):
                          loop_overrides={"acc_max_phi": a_phi, "acc_max_theta": a_theta})  # fmt: skip
 
 
-__all__ = ["feasible_reference_limits", "ConstantGain", "SlidingAttitudeLaw", "SlidingAxis", "Tsmc", "TsmcGains", "terminal_surface_slots"]
+__all__ = ["cascade_guard", "feasible_reference_limits", "ConstantGain", "SlidingAttitudeLaw", "SlidingAxis", "Tsmc", "TsmcGains", "terminal_surface_slots"]
