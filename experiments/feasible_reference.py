@@ -6,10 +6,14 @@ scenarios/waypoints-dryden.toml and on paper scenarios 1 and 2 from both starts,
 ("zoh": control at the 0.009 s physics step; "fast": both at 0.0009 s). MuJoCo, seed 0. Prints a
 markdown table of ESI x, y, z, phi, theta and the largest |y - y_d| in the steady windows (Remark 6).
 
-    python experiments/feasible_reference.py      # ~1 min, one process
+    python experiments/feasible_reference.py             # ~1 min, one process
+    python experiments/feasible_reference.py --seeds 10  # the world files and scenarios 1, 2 (zoh) on
+                                                         # inertia draws 1..10: median and largest ESI
 """
 
 from __future__ import annotations
+
+import argparse
 
 import numpy as np
 
@@ -49,5 +53,24 @@ def main() -> None:
                 print(f"| {controller} | {label} | {start} | {timing} | {law} | {esi['x']:.4g} | {esi['y']:.4g} | {esi['z']:.4g} | {esi['phi']:.3g} | {esi['theta']:.3g} | {ey:.3g} |", flush=True)
 
 
+def seeds(n: int) -> None:
+    """Before/after over the inertia draws 1..n (the turbulence draw follows the seed too)."""
+    flights = [(w, str(scenario_file(f"{w}.toml")), "origin") for w in ("figure-eight-gusts", "waypoints-dryden")]
+    flights += [("1", "1", "origin"), ("1", "1", "reference"), ("2", "2", "origin")]
+    print("| controller | scenario | start | law | median ESI x | median ESI y | median ESI z | largest ESI y | diverged |")
+    print("|---|---|---|---|---|---|---|---|---|")
+    for controller in CONTROLLERS:
+        for label, scenario, start in flights:
+            for law, gains in LAWS[controller].items():
+                rs = [fly(controller, scenario, start=start, seed=s, set_gains=gains) for s in range(1, n + 1)]
+                esi = np.array([[r.metrics().esi[a] for a in ("x", "y", "z")] for r in rs])
+                med = np.median(esi, axis=0)
+                bad = sum(r.status != "ok" for r in rs)
+                print(f"| {controller} | {label} | {start} | {law} | {med[0]:.3g} | {med[1]:.3g} | {med[2]:.3g} | {esi[:, 1].max():.3g} | {bad}/{n} |", flush=True)
+
+
 if __name__ == "__main__":
-    main()
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seeds", type=int, default=0, help="fly inertia draws 1..N instead of the seed-0 table")
+    args = parser.parse_args()
+    seeds(args.seeds) if args.seeds > 0 else main()
