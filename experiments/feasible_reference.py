@@ -1,7 +1,8 @@
 """TSMC and FGTSMC before/after their feasible reference (docs/baselines.md, issue 15 item 4): the
-linear command filter (``feasible_reference=False``, the law before the fix; FGTSMC with its old 1 mm
-position guard too) against the acceleration-limited one and FGTSMC's cascade-sized guard (the
-defaults), on scenarios/figure-eight-gusts.toml and
+linear command filter and the textbook terminal surface (``feasible_reference=False``,
+``braking_surface=False``: the law before issue 15's second round; FGTSMC with its old 1 mm position
+guard too) against the defaults (the acceleration-limited filter, the braking surface, FGTSMC's
+cascade-sized guard), on scenarios/figure-eight-gusts.toml and
 scenarios/waypoints-dryden.toml and on paper scenarios 1 and 2 from both starts, at both timings
 ("zoh": control at the 0.009 s physics step; "fast": both at 0.0009 s). MuJoCo, seed 0. Prints a
 markdown table of ESI x, y, z, phi, theta and the largest |y - y_d| in the steady windows (Remark 6).
@@ -21,10 +22,11 @@ from quadctl.runner import fly
 from quadctl.resources import scenario_file
 
 TIMINGS = {"zoh": 0.009, "fast": 0.0009}
-# the law before (the linear command filter; FGTSMC also its old 1 mm position guard) and after
+# the law before (the linear command filter, the textbook surface; FGTSMC also its old 1 mm position
+# guard) and after (the defaults: feasible reference, braking surface, FGTSMC's cascade-sized guard)
 LAWS = {
-    "tsmc": {"before": {"feasible_reference": False}, "after": {}},
-    "fgtsmc": {"before": {"feasible_reference": False, "e_min_position": 1e-3}, "after": {}},
+    "tsmc": {"before": {"feasible_reference": False, "braking_surface": False}, "after": {}},
+    "fgtsmc": {"before": {"feasible_reference": False, "braking_surface": False, "e_min_position": 1e-3}, "after": {}},
 }
 
 

@@ -79,8 +79,8 @@ def test_tsmc_excursion_at_the_stage_change_is_bounded_by_the_guard_and_removed_
     def excursion(**gains):
         return _window_max(fly("tsmc", short, start="reference", gains=make_gains("tsmc", **gains)), 1, 2 * math.pi, 12.0)
 
-    assert excursion(e_min_position=1e-3, feasible_reference=False) > 0.9
-    assert excursion(feasible_reference=False) < 0.45
+    assert excursion(e_min_position=1e-3, feasible_reference=False, braking_surface=False) > 0.9
+    assert excursion(feasible_reference=False, braking_surface=False) < 0.45
     assert excursion() < 0.03
     assert excursion(e_min_position=1e-3) < 0.03
 
@@ -156,11 +156,11 @@ def test_tsmc_feasible_reference_limit_is_the_torque_limit_less_the_switching_te
 
 
 def _world_y_error(controller: str, name: str, duration: float, start: float, feasible: bool) -> float:
-    """max |y - y_d| after ``start`` s; ``feasible`` False: the law before issue 15's last round (the
-    linear command filter; FGTSMC also its 1 mm position guard)."""
+    """max |y - y_d| after ``start`` s; ``feasible`` False: the law before issue 15's second round (the
+    linear command filter and the textbook surface; FGTSMC also its 1 mm position guard)."""
     from quadctl.resources import scenario_file
 
-    before = {"feasible_reference": False} | ({"e_min_position": 1e-3} if controller == "fgtsmc" else {})
+    before = {"feasible_reference": False, "braking_surface": False} | ({"e_min_position": 1e-3} if controller == "fgtsmc" else {})
     r = fly(controller, str(scenario_file(f"{name}.toml")), duration=duration, set_gains={} if feasible else before)
     e = np.abs(r.position[:, 1] - r.reference_position[:, 1])
     return float(e[r.time >= start].max())
@@ -177,6 +177,49 @@ def test_tsmc_figure_eight_gusts_departure_removed_by_the_feasible_reference():
 def test_fgtsmc_waypoints_dryden_departure_removed_by_the_feasible_reference():
     """waypoints-dryden cut at 12 s (the departure starts at 9.3 s, ESI y 145 over the full flight).
     Linear filter and 1 mm guard: max |y - y_d| after 5 s 1.00 m; feasible reference and cascade-sized
-    guard: 0.060 m (ESI y 0.022 over the full flight)."""
+    guard (and the braking surface): 0.074 m (ESI y 0.025 over the full flight)."""
     assert _world_y_error("fgtsmc", "waypoints-dryden", 12.0, 5.0, True) < 0.12
     assert _world_y_error("fgtsmc", "waypoints-dryden", 12.0, 5.0, False) > 0.6
+
+
+def test_braking_terminal_surface_is_terminal_near_zero_and_brakes_at_a_beyond():
+    from quadctl.controllers.surfaces import braking_terminal_drift, braking_terminal_value, terminal_drift, terminal_value
+
+    beta, r, a, e_min = 1.807157, 0.6, 1.2, 0.026
+    joint = (beta / math.sqrt(2 * a)) ** (1 / (0.5 - r))  # beta e^r = sqrt(2 a e): 0.21 m
+    assert 0.15 < joint < 0.3
+    for e in (0.0, 1e-3, -0.05, 0.9 * joint, -0.99 * joint):  # inside: the textbook surface, bit for bit
+        assert braking_terminal_value(e, 0.3, beta, r, a) == terminal_value(e, 0.3, beta, r)
+        assert braking_terminal_drift(e, 0.3, beta, r, beta * r, r - 1, e_min, a) == terminal_drift(e, 0.3, beta * r, r - 1, e_min)
+    h = 1e-9
+    assert braking_terminal_value(joint + h, 0.0, beta, r, a) == pytest.approx(terminal_value(joint, 0.0, beta, r), abs=1e-7)  # continuous
+    for e in (2 * joint, 0.65, -2.0):  # on sigma = 0 beyond the joint: speed v = sqrt(2 a |e|), v dv/d|e| = a
+        v = -braking_terminal_value(e, 0.0, beta, r, a)
+        assert abs(v) == pytest.approx(math.sqrt(2 * a * abs(e)), rel=1e-12)
+        assert abs(v) < beta * abs(e) ** r  # slower than the terminal approach
+        dv_de = -braking_terminal_drift(e, 1.0, beta, r, beta * r, r - 1, e_min, a)  # d(speed term)/de
+        assert abs(v) * abs(dv_de) == pytest.approx(a, rel=1e-12)
+    assert braking_terminal_value(-3.0, 0.1, beta, r, math.inf) == terminal_value(-3.0, 0.1, beta, r)  # a = inf: off
+    with pytest.raises(ConfigError, match="braking_reserve"):
+        TsmcGains(braking_reserve=2.0)
+    assert TsmcGains().loop.virtual_limits.ux_max - 0.8 == pytest.approx(1.2)
+
+
+def test_braking_surface_bounds_the_x_step_and_take_off_overshoots():
+    """Scenario 2 cut at 14 s (the 2 m x step at 10 s with d_x = +0.77 m/s^2 along the move) and scenario 1
+    cut at 4 s (the take-off, d_y along the climb), feasible reference on. Textbook surface: x overshoot
+    0.573 m (TSMC) / 0.923 m (FGTSMC), take-off y overshoot 0.391 / 0.525 m; braking surface: 0.223 / 0.340
+    and 0.137 / 0.152 m."""
+    s2 = dataclasses.replace(get_scenario("2"), duration=14.0)
+    s1 = dataclasses.replace(get_scenario("1"), duration=4.0)
+    for controller, textbook_x, textbook_y in (("tsmc", 0.5, 0.35), ("fgtsmc", 0.8, 0.45)):
+        def overshoots(braking: bool) -> tuple[float, float]:
+            gains = make_gains(controller, braking_surface=braking)
+            r2, r1 = fly(controller, s2, gains=gains), fly(controller, s1, gains=gains)
+            x_over = float((r2.position[:, 0] - r2.reference_position[:, 0])[r2.time >= 10.0].max())
+            return x_over, _window_max(r1, 1, 2.0, 4.0)
+
+        x_b, y_b = overshoots(True)
+        x_t, y_t = overshoots(False)
+        assert x_b < 0.4 and y_b < 0.2, controller
+        assert x_t > textbook_x and y_t > textbook_y, controller

@@ -20,7 +20,7 @@ from quadctl.controllers.double_loop import LoopSettings
 from quadctl.controllers.functions import Switching
 from quadctl.controllers.fuzzy import FuzzyScheduler, FuzzySystem, backward_rate, fuzzy_scheduled_gain
 from quadctl.controllers.sliding import SlidingModeController
-from quadctl.controllers.tsmc import Triple, cascade_guard, check_sliding_gains, feasible_reference_limits, terminal_surface_slots
+from quadctl.controllers.tsmc import Triple, braking_surface_limits, cascade_guard, check_braking_surface, check_sliding_gains, feasible_reference_limits, terminal_surface_slots
 from quadctl.errors import require, require_positive
 from quadctl.params import VehicleParams
 
@@ -86,9 +86,13 @@ class FgtsmcGains:
     # as TSMC's: the command filters' acceleration within what the torque limit leaves K_max
     # (tsmc.feasible_reference_limits, docs/baselines.md); False: the linear filter
     feasible_reference: bool = True
+    # as TSMC's: the position surfaces' approach speed within U_max - braking_reserve (tsmc.braking_surface_limits)
+    braking_surface: bool = True
+    braking_reserve: float = 0.8  # m/s^2
 
     def __post_init__(self) -> None:
         check_sliding_gains(self, "k_max_position", "k_max_attitude")
+        check_braking_surface(self)
         require(isinstance(self.feasible_reference, bool), "feasible_reference", "true or false", self.feasible_reference)
         require(self.q < self.p, "q", f"< p = {self.p} (terminal surface: 0 < q/p < 1)", self.q)
         require(0.0 < self.k_min_fraction <= 1.0, "k_min_fraction", "in (0, 1]", self.k_min_fraction)
@@ -121,8 +125,8 @@ class Fgtsmc(SlidingModeController):
             return FuzzyScheduledGain(scheduler, g.k_min_fraction * k_max, k_max, sigma_range, dsigma_range, dt).slots()
 
         a_max = feasible_reference_limits(g.loop, g.feasible_reference, params, g.k_max_attitude)
-        guard = g.position_guard()
-        surfaces = [terminal_surface_slots(g.beta_position[i], r, guard[i]) for i in range(3)]
+        guard, brake = g.position_guard(), braking_surface_limits(g)
+        surfaces = [terminal_surface_slots(g.beta_position[i], r, guard[i], brake[i]) for i in range(3)]
         surfaces += [terminal_surface_slots(g.beta_attitude[i], r, g.e_min_attitude) for i in range(3)]
         ks = [gain(g.k_max_position[i], g.sigma_range_position, g.dsigma_range_position) for i in range(3)]
         ks += [gain(g.k_max_attitude[i], g.sigma_range_attitude, g.dsigma_range_attitude) for i in range(3)]

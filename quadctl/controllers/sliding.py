@@ -13,6 +13,7 @@ Which surface and which gain are slots of ``par`` (flags), read once per axis: o
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
@@ -21,7 +22,7 @@ from quadctl.njit import njit
 from quadctl.controllers.double_loop import LOOP, DoubleLoopController, LoopSettings, loop_advance, loop_attitude_command, loop_torques, memory_layout, params_layout
 from quadctl.controllers.functions import Switching, switching
 from quadctl.controllers.fuzzy import FuzzyScheduler, backward_rate, fuzzy_scheduled_gain
-from quadctl.controllers.surfaces import nonsingular_terminal_equivalent, nonsingular_terminal_value, terminal_drift, terminal_value
+from quadctl.controllers.surfaces import braking_terminal_drift, braking_terminal_value, nonsingular_terminal_equivalent, nonsingular_terminal_value
 from quadctl.layout import per_axis
 from quadctl.params import VehicleParams
 from quadctl.signals import per_axis_signals
@@ -39,7 +40,7 @@ SIGNALS = (
 )
 M = memory_layout("SlidingMemory", SIGNALS, (*per_axis("previous", AXES), *per_axis("started", AXES)))  # FGTSMC's backward difference
 AXIS_SLOTS = (
-    "beta", "power", "beta_power", "power_less_one", "e_min",  # terminal surface
+    "beta", "power", "beta_power", "power_less_one", "e_min", "brake",  # terminal surface (brake: its braking cap a, inf: none)
     "ns_gain", "ns_power",  # nonsingular surface: -beta/r, 2 - r
     "k", "k_span", "inv_sigma", "inv_dsigma",  # K (or K_min), K_max - K_min, 1/ranges of the fuzzy inputs
     "drag", "inertia",
@@ -77,8 +78,9 @@ def _axis(m, p, a, e, de):
         s = nonsingular_terminal_value(e, de, p[P.beta_x + a], p[P.power_x + a])
         equivalent = nonsingular_terminal_equivalent(de, p[P.ns_gain_x + a], p[P.ns_power_x + a])
     else:
-        s = terminal_value(e, de, p[P.beta_x + a], p[P.power_x + a])
-        equivalent = -terminal_drift(e, de, p[P.beta_power_x + a], p[P.power_less_one_x + a], p[P.e_min_x + a])
+        beta, power, brake = p[P.beta_x + a], p[P.power_x + a], p[P.brake_x + a]
+        s = braking_terminal_value(e, de, beta, power, brake)
+        equivalent = -braking_terminal_drift(e, de, beta, power, p[P.beta_power_x + a], p[P.power_less_one_x + a], p[P.e_min_x + a], brake)
     if p[P.fuzzy] != 0.0:
         n = int(p[P.fuzzy_n])
         sets, table = p[FUZZY_START : FUZZY_START + 3 * n], p[FUZZY_START + 3 * n : FUZZY_START + 3 * n + n * n]
@@ -130,7 +132,7 @@ class SlidingModeController(DoubleLoopController):
         )  # fmt: skip
         drags, inertias = (*params.drag_linear, *params.drag_angular), (1.0, 1.0, 1.0, *params.inertia)
         for i, a in enumerate(AXES):
-            axis = {name: 0.0 for name in AXIS_SLOTS} | surfaces[i] | gains[i] | {"drag": drags[i], "inertia": inertias[i]}
+            axis = {name: 0.0 for name in AXIS_SLOTS} | {"brake": math.inf} | surfaces[i] | gains[i] | {"drag": drags[i], "inertia": inertias[i]}
             values.update({f"{name}_{a}": v for name, v in axis.items()})
         values.update(loop_overrides or {})
         tail = np.concatenate([scheduler.sets, scheduler.table]) if scheduler is not None else np.zeros(0)

@@ -9,6 +9,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import math
+
 from quadctl.njit import njit
 
 from quadctl.controllers.functions import sig
@@ -49,6 +51,29 @@ def terminal_drift(e, de, beta_power, power_less_one, e_min):
     """d/dt of beta sig(e)^r = beta r |e|^(r-1) de, with |e| clamped below at e_min."""
     a = abs(e)
     return beta_power * (a if a > e_min else e_min) ** power_less_one * de
+
+
+@njit(cache=True)
+def braking_terminal_value(e, de, beta, power, brake):
+    """sigma = de + sign(e) min(beta |e|^r, sqrt(2 a |e|)), a = ``brake`` (inf: :func:`terminal_value`).
+
+    On sigma = 0 the approach speed is the terminal one near e = 0 and, beyond the radius where the
+    two meet, the speed from which the acceleration a stops within |e| (v dv/d|e| = a on the cap)."""
+    mag = abs(e)
+    term = beta * mag**power
+    cap = math.sqrt(2.0 * brake * mag) if brake < math.inf else math.inf
+    speed = term if term <= cap else cap
+    return de + (speed if e > 0.0 else -speed)
+
+
+@njit(cache=True)
+def braking_terminal_drift(e, de, beta, power, beta_power, power_less_one, e_min, brake):
+    """d/dt of the braking surface's e-term: :func:`terminal_drift` where the terminal part holds,
+    sqrt(a / (2 |e|)) de on the cap (value continuous at the joint, slope r s/|e| -> s/(2|e|))."""
+    mag = abs(e)
+    if brake < math.inf and math.sqrt(2.0 * brake * mag) < beta * mag**power:
+        return math.sqrt(brake / (2.0 * mag)) * de
+    return terminal_drift(e, de, beta_power, power_less_one, e_min)
 
 
 class _PowerTerm:

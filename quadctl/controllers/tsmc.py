@@ -29,7 +29,7 @@ from quadctl.controllers.double_loop import AttitudeReference, LoopSettings
 from quadctl.controllers.functions import Switching
 from quadctl.controllers.sliding import AXES_ATT, AXES_POS, SlidingModeController, Triple, sliding_acceleration, sliding_torque
 from quadctl.controllers.surfaces import TerminalSurface
-from quadctl.errors import require, require_positive
+from quadctl.errors import require, require_finite, require_positive
 from quadctl.params import VehicleParams
 from quadctl.state import State
 
@@ -177,9 +177,14 @@ class TsmcGains:
     # the roll and pitch command filters' acceleration capped at what the torque limit leaves the
     # switching term (reference_acceleration_limits(), docs/baselines.md); False: the linear filter
     feasible_reference: bool = True
+    # the position surfaces' approach speed capped at the speed from which U_max - braking_reserve stops
+    # within the error (braking_surface_limits(), docs/baselines.md); False: the textbook surface
+    braking_surface: bool = True
+    braking_reserve: float = 0.8  # m/s^2: the paper's largest per-axis disturbance (eqs. (78)/(79)), as PID's
 
     def __post_init__(self) -> None:
         check_sliding_gains(self, "k_position", "k_attitude")
+        check_braking_surface(self)
         require(isinstance(self.feasible_reference, bool), "feasible_reference", "true or false", self.feasible_reference)
         require(self.q < self.p, "q", f"< p = {self.p} (terminal surface: 0 < q/p < 1)", self.q)
         if self.e_min_position is not None:
@@ -236,9 +241,33 @@ def feasible_reference_limits(loop: LoopSettings, feasible: bool, params: Vehicl
     return tuple(max(tau / j - k, 0.5 * tau / j) for tau, j, k in zip(params.limits.torque_max[:2], params.inertia[:2], k_attitude[:2]))  # type: ignore[return-value]
 
 
-def terminal_surface_slots(beta: float, power: float, e_min: float) -> dict[str, float]:
+def check_braking_surface(gains: object) -> None:
+    """braking_surface a bool, braking_reserve in [0, the smallest eq. (76) limit)."""
+    require(isinstance(gains.braking_surface, bool), "braking_surface", "true or false", gains.braking_surface)
+    lims = gains.loop.virtual_limits
+    smallest = min(lims.ux_max, lims.uy_max, lims.uz_max)
+    reserve = require_finite("braking_reserve", gains.braking_reserve)
+    require(0.0 <= reserve < smallest, "braking_reserve", f"in [0, {smallest:g}) m/s^2 (the smallest eq. (76) limit)", reserve)
+
+
+def braking_surface_limits(gains: object) -> Triple:
+    """The deceleration a_v each position surface plans its approach with: U_v,max - braking_reserve.
+
+    On the terminal surface sigma = de + beta sig(e)^r the approach speed beta |e|^r (1.4 m/s at 0.65 m
+    with the tuned beta) is above what U_max less a co-directional disturbance (2 - 0.77 m/s^2 after the
+    10 s x step of scenario 2) can stop within |e|, so the vehicle overshoots. Beyond the radius where
+    beta |e|^r = sqrt(2 a |e|) the braking surface caps the speed at sqrt(2 a |e|) (following it
+    decelerates at exactly a: PID's braking law, pid.braking_error); inside it is the terminal surface
+    unchanged. a = inf where ``braking_surface`` is False."""
+    if not gains.braking_surface:
+        return (math.inf,) * 3
+    v = gains.loop.virtual_limits
+    return tuple(limit - gains.braking_reserve for limit in (v.ux_max, v.uy_max, v.uz_max))  # type: ignore[return-value]
+
+
+def terminal_surface_slots(beta: float, power: float, e_min: float, brake: float = math.inf) -> dict[str, float]:
     surf = TerminalSurface(beta, power, e_min)
-    return {"beta": surf.beta, "power": surf.power, "beta_power": surf.beta_power, "power_less_one": surf.power_less_one, "e_min": surf.e_min}
+    return {"beta": surf.beta, "power": surf.power, "beta_power": surf.beta_power, "power_less_one": surf.power_less_one, "e_min": surf.e_min, "brake": brake}
 
 
 @register("tsmc", TsmcGains, "terminal sliding mode (Zhihong Man & Yu 1994), singularity guarded, constant switching gain")
@@ -246,8 +275,8 @@ class Tsmc(SlidingModeController):
     def __init__(self, *, params: VehicleParams, dt: float, gains: TsmcGains | None = None) -> None:
         g = self.gains = gains if gains is not None else TsmcGains()
         r = g.q / g.p
-        guard = g.position_guard()
-        surfaces = [terminal_surface_slots(g.beta_position[i], r, guard[i]) for i in range(3)]
+        guard, brake = g.position_guard(), braking_surface_limits(g)
+        surfaces = [terminal_surface_slots(g.beta_position[i], r, guard[i], brake[i]) for i in range(3)]
         surfaces += [terminal_surface_slots(g.beta_attitude[i], r, g.e_min_attitude) for i in range(3)]
         ks = [{"k": ConstantGain(k).k} for k in (*g.k_position, *g.k_attitude)]
         a_phi, a_theta = g.reference_acceleration_limits(params)
@@ -255,4 +284,4 @@ class Tsmc(SlidingModeController):
                          loop_overrides={"acc_max_phi": a_phi, "acc_max_theta": a_theta})  # fmt: skip
 
 
-__all__ = ["cascade_guard", "feasible_reference_limits", "ConstantGain", "SlidingAttitudeLaw", "SlidingAxis", "Tsmc", "TsmcGains", "terminal_surface_slots"]
+__all__ = ["braking_surface_limits", "cascade_guard", "check_braking_surface", "feasible_reference_limits", "ConstantGain", "SlidingAttitudeLaw", "SlidingAxis", "Tsmc", "TsmcGains", "terminal_surface_slots"]
