@@ -11,7 +11,8 @@ and K a constant switching gain. TSMC flies the classic terminal surface sigma =
 surface's local velocity gain does not outrun the attitude loop: :meth:`TsmcGains.position_guard`). No observer, no adaptation, no
 saturation compensator: the double loop saturates its inputs to eq. (76) like every controller. The roll
 and pitch references it tracks come from the command filter with its acceleration capped at what the
-eq. (76) torque limit leaves the switching term (:func:`feasible_reference_limits`, docs/baselines.md).
+eq. (76) torque limit leaves the switching term (:func:`feasible_reference_limits`, docs/baselines.md),
+and the position surfaces cap their approach speed at the braking law's (:func:`braking_surface_limits`).
 
 The flown law is the compiled kernel of :mod:`quadctl.controllers.sliding`, shared with NTSMC (another
 surface) and FGTSMC (a fuzzy-scheduled gain). :class:`SlidingAxis` and :class:`SlidingAttitudeLaw` compose
