@@ -1,6 +1,8 @@
-"""Issue 15 item 4: the two baseline pathologies and the law changes that remove their causes
-(docs/baselines.md). Unit tests check the closed forms; two short flights per fix show the mechanism
-is the one named, by flying the law with and without the change."""
+"""Issue 15 item 4: the baseline pathologies and the law changes that remove their causes
+(docs/baselines.md): TSMC's cascade-sized guard and PID's braking loop (first round); TSMC's and
+FGTSMC's feasible attitude reference, FGTSMC's cascade-sized guard and their braking surface (second
+round). Unit tests check the closed forms; short flights per fix show the mechanism is the one named,
+by flying the law with and without the change."""
 
 from __future__ import annotations
 
@@ -200,6 +202,12 @@ def test_braking_terminal_surface_is_terminal_near_zero_and_brakes_at_a_beyond()
         dv_de = -braking_terminal_drift(e, 1.0, beta, r, beta * r, r - 1, e_min, a)  # d(speed term)/de
         assert abs(v) * abs(dv_de) == pytest.approx(a, rel=1e-12)
     assert braking_terminal_value(-3.0, 0.1, beta, r, math.inf) == terminal_value(-3.0, 0.1, beta, r)  # a = inf: off
+    from quadctl.controllers.surfaces import TerminalSurface
+
+    s = TerminalSurface(beta, r, e_min, a)  # the Python form is the same compiled pieces
+    for e, de in ((0.05, 0.2), (-1.3, 0.4), (2.0, -0.7)):
+        assert s.value(e, de) == braking_terminal_value(e, de, beta, r, a)
+        assert s.equivalent(e, de) == -braking_terminal_drift(e, de, beta, r, beta * r, r - 1, e_min, a)
     with pytest.raises(ConfigError, match="braking_reserve"):
         TsmcGains(braking_reserve=2.0)
     assert TsmcGains().loop.virtual_limits.ux_max - 0.8 == pytest.approx(1.2)

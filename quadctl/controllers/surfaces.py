@@ -148,19 +148,22 @@ class TerminalSurface(_PowerTerm):
     Holding dsigma/dt = 0 needs dde = -beta r |e|^(r-1) de, which is singular: |e|^(r-1) -> inf as
     e -> 0 with de != 0 (the flaw Feng et al. 2002 removed). The guard evaluates |e|^(r-1) at
     max(|e|, e_min): below e_min the term is the finite damping beta r e_min^(r-1) de. It is the
-    only departure from the textbook law; the surface value itself is exact.
+    only departure from the textbook law; the surface value itself is exact. ``brake`` a < inf: the
+    braking surface of TSMC's and FGTSMC's position axes (:func:`braking_terminal_value`).
     """
 
     beta: float
     power: float
     e_min: float
+    brake: float = math.inf
 
     def value(self, e: float, de: float) -> float:
-        return terminal_value(float(e), float(de), self.beta, self.power)
+        return braking_terminal_value(float(e), float(de), self.beta, self.power, self.brake)
 
     def drift(self, e: float, de: float) -> float:
-        """d/dt of beta sig(e)^r = beta r |e|^(r-1) de, with |e| clamped below at e_min."""
-        return terminal_drift(float(e), float(de), self.beta_power, self.power_less_one, self.e_min)
+        """d/dt of the e-term: beta r |e|^(r-1) de with |e| clamped below at e_min (on the braking cap:
+        sqrt(a / (2|e|)) de)."""
+        return braking_terminal_drift(float(e), float(de), self.beta, self.power, self.beta_power, self.power_less_one, self.e_min, self.brake)
 
     def equivalent(self, e: float, de: float) -> float:
         """The error acceleration that keeps sigma constant (the nominal part of the control)."""

@@ -267,8 +267,8 @@ def braking_surface_limits(gains: object) -> Triple:
 
 
 def terminal_surface_slots(beta: float, power: float, e_min: float, brake: float = math.inf) -> dict[str, float]:
-    surf = TerminalSurface(beta, power, e_min)
-    return {"beta": surf.beta, "power": surf.power, "beta_power": surf.beta_power, "power_less_one": surf.power_less_one, "e_min": surf.e_min, "brake": brake}
+    surf = TerminalSurface(beta, power, e_min, brake)
+    return {"beta": surf.beta, "power": surf.power, "beta_power": surf.beta_power, "power_less_one": surf.power_less_one, "e_min": surf.e_min, "brake": surf.brake}
 
 
 @register("tsmc", TsmcGains, "terminal sliding mode (Zhihong Man & Yu 1994), singularity guarded, constant switching gain")
