@@ -1,4 +1,4 @@
-"""TSMC and FGTSMC before/after their feasible reference (docs/baselines.md, issue 15 item 4): the
+"""TSMC and FGTSMC (and NTSMC's braking surface) before/after their feasible reference (docs/baselines.md, issue 15 item 4): the
 linear command filter and the textbook terminal surface (``feasible_reference=False``,
 ``braking_surface=False``: the law before issue 15's second round; FGTSMC with its old 1 mm position
 guard too) against the defaults (the acceleration-limited filter, the braking surface, FGTSMC's
@@ -27,10 +27,11 @@ TIMINGS = {"zoh": 0.009, "fast": 0.0009}
 LAWS = {
     "tsmc": {"before": {"feasible_reference": False, "braking_surface": False}, "after": {}},
     "fgtsmc": {"before": {"feasible_reference": False, "braking_surface": False, "e_min_position": 1e-3}, "after": {}},
+    "ntsmc": {"before": {"braking_surface": False}, "after": {}},  # the braking surface only
 }
 
 
-CONTROLLERS = ("tsmc", "fgtsmc")
+CONTROLLERS = ("tsmc", "fgtsmc", "ntsmc")
 
 
 def cases() -> list[tuple[str, str, str, str]]:

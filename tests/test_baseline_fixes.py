@@ -231,3 +231,42 @@ def test_braking_surface_bounds_the_x_step_and_take_off_overshoots():
         x_t, y_t = overshoots(False)
         assert x_b < 0.4 and y_b < 0.2, controller
         assert x_t > textbook_x and y_t > textbook_y, controller
+
+
+def test_braking_nonsingular_surface_brakes_at_a_beyond_its_joint():
+    """NTSMC: sigma = g(e) + (1/beta) sig(de)^r, r = p/q; on sigma = 0 the speed is (beta |g|)^(1/r), and the
+    braking g = sign(e) (2 a |e|)^(r/2) / beta makes it sqrt(2 a |e|) beyond the joint where that g is below
+    |e| (0.14 m with the tuned beta and a = 1.2 m/s^2)."""
+    from quadctl.controllers.surfaces import (
+        braking_nonsingular_equivalent, braking_nonsingular_value, nonsingular_terminal_equivalent, nonsingular_terminal_value,
+    )
+
+    beta, r, a = 2.876204, 5 / 3, 1.2
+    gain, eq_power = -beta / r, 2 - r
+    joint = ((2 * a) ** (r / 2) / beta) ** (1 / (1 - r / 2))  # |e| = (2 a |e|)^(r/2) / beta: 0.14 m
+    assert 0.1 < joint < 0.2
+    for e in (0.0, 0.01, -0.9 * joint):  # inside: the textbook surface, bit for bit
+        assert braking_nonsingular_value(e, 0.3, beta, r, a) == nonsingular_terminal_value(e, 0.3, beta, r)
+        assert braking_nonsingular_equivalent(e, 0.3, beta, r, gain, eq_power, a) == nonsingular_terminal_equivalent(0.3, gain, eq_power)
+    assert braking_nonsingular_value(joint * (1 + 1e-9), 0.0, beta, r, a) == pytest.approx(joint, rel=1e-7)  # continuous
+    for e in (0.65, -2.0):
+        speed = (2 * a * abs(e)) ** 0.5
+        de = -math.copysign(speed, e)
+        assert braking_nonsingular_value(e, de, beta, r, a) == pytest.approx(0.0, abs=1e-12)  # sqrt(2 a |e|) is on sigma = 0
+        assert speed < (beta * abs(e)) ** (1 / r)  # slower than the textbook approach
+        # the error acceleration that holds sigma = 0 there has magnitude a: the approach brakes at a
+        assert abs(braking_nonsingular_equivalent(e, de, beta, r, gain, eq_power, a)) == pytest.approx(a, rel=1e-9)
+    assert braking_nonsingular_value(-3.0, 0.1, beta, r, math.inf) == nonsingular_terminal_value(-3.0, 0.1, beta, r)
+
+
+def test_ntsmc_braking_surface_bounds_the_x_step_overshoot():
+    """Scenario 2 cut at 14 s: NTSMC's x overshoot after the 10 s step is 0.643 m with the textbook surface
+    and 0.180 m with the braking one (scenario 2 ESI x 0.55 -> 0.175)."""
+    s2 = dataclasses.replace(get_scenario("2"), duration=14.0)
+
+    def overshoot(braking: bool) -> float:
+        r = fly("ntsmc", s2, gains=make_gains("ntsmc", braking_surface=braking))
+        return float((r.position[:, 0] - r.reference_position[:, 0])[r.time >= 10.0].max())
+
+    assert overshoot(True) < 0.25
+    assert overshoot(False) > 0.55

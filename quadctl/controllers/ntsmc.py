@@ -9,6 +9,8 @@ those); the double loop saturates to eq. (76). The laws are the shared ones of :
 
 from __future__ import annotations
 
+import math
+
 from dataclasses import dataclass, field
 
 from quadctl.controllers.base import register
@@ -16,7 +18,7 @@ from quadctl.controllers.double_loop import LoopSettings
 from quadctl.controllers.functions import Switching
 from quadctl.controllers.sliding import SlidingModeController
 from quadctl.controllers.surfaces import NonsingularTerminalSurface
-from quadctl.controllers.tsmc import ConstantGain, Triple, check_sliding_gains
+from quadctl.controllers.tsmc import ConstantGain, Triple, braking_surface_limits, check_braking_surface, check_sliding_gains
 from quadctl.errors import require
 from quadctl.params import VehicleParams
 
@@ -40,15 +42,20 @@ class NtsmcGains:
     switching: str = "tanh"
     boundary_layer: float = 1.0
     loop: LoopSettings = field(default_factory=LoopSettings)
+    # as TSMC's: on the position surfaces the approach speed within U_max - braking_reserve
+    # (surfaces.braking_nonsingular_value, docs/baselines.md); False: the textbook surface
+    braking_surface: bool = True
+    braking_reserve: float = 0.8  # m/s^2
 
     def __post_init__(self) -> None:
         check_sliding_gains(self, "k_position", "k_attitude")
+        check_braking_surface(self)
         require(1.0 < self.p / self.q < 2.0, "p/q", "in (1, 2) (Feng et al. 2002)", f"{self.p}/{self.q}")
 
 
-def nonsingular_surface_slots(beta: float, power: float) -> dict[str, float]:
+def nonsingular_surface_slots(beta: float, power: float, brake: float = math.inf) -> dict[str, float]:
     surf = NonsingularTerminalSurface(beta, power)
-    return {"beta": surf.beta, "power": surf.power, "ns_gain": surf.gain, "ns_power": surf.equivalent_power}
+    return {"beta": surf.beta, "power": surf.power, "ns_gain": surf.gain, "ns_power": surf.equivalent_power, "brake": brake}
 
 
 @register("ntsmc", NtsmcGains, "nonsingular terminal sliding mode (Feng, Yu & Man 2002), constant switching gain")
@@ -56,7 +63,9 @@ class Ntsmc(SlidingModeController):
     def __init__(self, *, params: VehicleParams, dt: float, gains: NtsmcGains | None = None) -> None:
         g = self.gains = gains if gains is not None else NtsmcGains()
         r = g.p / g.q
-        surfaces = [nonsingular_surface_slots(beta, r) for beta in (*g.beta_position, *g.beta_attitude)]
+        brake = braking_surface_limits(g)
+        surfaces = [nonsingular_surface_slots(beta, r, brake[i]) for i, beta in enumerate(g.beta_position)]
+        surfaces += [nonsingular_surface_slots(beta, r) for beta in g.beta_attitude]
         ks = [{"k": ConstantGain(k).k} for k in (*g.k_position, *g.k_attitude)]
         super().__init__(params=params, dt=dt, loop=g.loop, switch=Switching(g.switching, g.boundary_layer), surfaces=surfaces, gains=ks, nonsingular=True)
 

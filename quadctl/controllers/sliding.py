@@ -22,7 +22,7 @@ from quadctl.njit import njit
 from quadctl.controllers.double_loop import LOOP, DoubleLoopController, LoopSettings, loop_advance, loop_attitude_command, loop_torques, memory_layout, params_layout
 from quadctl.controllers.functions import Switching, switching
 from quadctl.controllers.fuzzy import FuzzyScheduler, backward_rate, fuzzy_scheduled_gain
-from quadctl.controllers.surfaces import braking_terminal_drift, braking_terminal_value, nonsingular_terminal_equivalent, nonsingular_terminal_value
+from quadctl.controllers.surfaces import braking_nonsingular_equivalent, braking_nonsingular_value, braking_terminal_drift, braking_terminal_value
 from quadctl.layout import per_axis
 from quadctl.params import VehicleParams
 from quadctl.signals import per_axis_signals
@@ -75,8 +75,9 @@ def sliding_torque(drag, rate, inertia, ref_acc, coupling, acceleration):
 def _axis(m, p, a, e, de):
     """Sliding axis a (0..5): surface, switching gain, acceleration; sigma and K recorded in ``m``."""
     if p[P.nonsingular] != 0.0:
-        s = nonsingular_terminal_value(e, de, p[P.beta_x + a], p[P.power_x + a])
-        equivalent = nonsingular_terminal_equivalent(de, p[P.ns_gain_x + a], p[P.ns_power_x + a])
+        beta, power, brake = p[P.beta_x + a], p[P.power_x + a], p[P.brake_x + a]
+        s = braking_nonsingular_value(e, de, beta, power, brake)
+        equivalent = braking_nonsingular_equivalent(e, de, beta, power, p[P.ns_gain_x + a], p[P.ns_power_x + a], brake)
     else:
         beta, power, brake = p[P.beta_x + a], p[P.power_x + a], p[P.brake_x + a]
         s = braking_terminal_value(e, de, beta, power, brake)

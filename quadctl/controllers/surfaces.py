@@ -41,6 +41,35 @@ def nonsingular_terminal_equivalent(de, gain, equivalent_power):
 
 
 @njit(cache=True)
+def _braking_position(e, beta, power, brake):
+    """(g(e), g'(e)) of the braking nonsingular surface: g = e inside, where on sigma = 0 the speed
+    (beta |e|)^(1/r) is below sqrt(2 a |e|); beyond, g = sign(e) (2 a |e|)^(r/2) / beta, so that on
+    sigma = 0 the speed is sqrt(2 a |e|) (decelerating at a)."""
+    mag = abs(e)
+    if brake == math.inf or mag == 0.0:
+        return e, 1.0
+    capped = (2.0 * brake * mag) ** (0.5 * power) / beta
+    if capped >= mag:
+        return e, 1.0
+    return (capped if e > 0.0 else -capped), 0.5 * power * capped / mag
+
+
+@njit(cache=True)
+def braking_nonsingular_value(e, de, beta, power, brake):
+    """sigma = g(e) + (1/beta) sig(de)^r: :func:`nonsingular_terminal_value` with e replaced by the
+    braking g(e) of :func:`_braking_position` (a = ``brake``, inf: the textbook surface)."""
+    g, _ = _braking_position(e, beta, power, brake)
+    return g + sig(de, power) / beta
+
+
+@njit(cache=True)
+def braking_nonsingular_equivalent(e, de, beta, power, gain, equivalent_power, brake):
+    """dde = -(beta / r) g'(e) sig(de)^(2 - r): holds the braking nonsingular surface still."""
+    _, slope = _braking_position(e, beta, power, brake)
+    return gain * slope * sig(de, equivalent_power)
+
+
+@njit(cache=True)
 def terminal_value(e, de, beta, power):
     """sigma = de + beta sig(e)^r, r = q/p in (0, 1) (Zhihong Man & Yu 1994)."""
     return de + beta * sig(e, power)
