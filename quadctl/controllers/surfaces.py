@@ -9,6 +9,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import math
+
 from quadctl.njit import njit
 
 from quadctl.controllers.functions import sig
@@ -39,6 +41,35 @@ def nonsingular_terminal_equivalent(de, gain, equivalent_power):
 
 
 @njit(cache=True)
+def _braking_position(e, beta, power, brake):
+    """(g(e), g'(e)) of the braking nonsingular surface: g = e inside, where on sigma = 0 the speed
+    (beta |e|)^(1/r) is below sqrt(2 a |e|); beyond, g = sign(e) (2 a |e|)^(r/2) / beta, so that on
+    sigma = 0 the speed is sqrt(2 a |e|) (decelerating at a)."""
+    mag = abs(e)
+    if brake == math.inf or mag == 0.0:
+        return e, 1.0
+    capped = (2.0 * brake * mag) ** (0.5 * power) / beta
+    if capped >= mag:
+        return e, 1.0
+    return (capped if e > 0.0 else -capped), 0.5 * power * capped / mag
+
+
+@njit(cache=True)
+def braking_nonsingular_value(e, de, beta, power, brake):
+    """sigma = g(e) + (1/beta) sig(de)^r: :func:`nonsingular_terminal_value` with e replaced by the
+    braking g(e) of :func:`_braking_position` (a = ``brake``, inf: the textbook surface)."""
+    g, _ = _braking_position(e, beta, power, brake)
+    return g + sig(de, power) / beta
+
+
+@njit(cache=True)
+def braking_nonsingular_equivalent(e, de, beta, power, gain, equivalent_power, brake):
+    """dde = -(beta / r) g'(e) sig(de)^(2 - r): holds the braking nonsingular surface still."""
+    _, slope = _braking_position(e, beta, power, brake)
+    return gain * slope * sig(de, equivalent_power)
+
+
+@njit(cache=True)
 def terminal_value(e, de, beta, power):
     """sigma = de + beta sig(e)^r, r = q/p in (0, 1) (Zhihong Man & Yu 1994)."""
     return de + beta * sig(e, power)
@@ -49,6 +80,29 @@ def terminal_drift(e, de, beta_power, power_less_one, e_min):
     """d/dt of beta sig(e)^r = beta r |e|^(r-1) de, with |e| clamped below at e_min."""
     a = abs(e)
     return beta_power * (a if a > e_min else e_min) ** power_less_one * de
+
+
+@njit(cache=True)
+def braking_terminal_value(e, de, beta, power, brake):
+    """sigma = de + sign(e) min(beta |e|^r, sqrt(2 a |e|)), a = ``brake`` (inf: :func:`terminal_value`).
+
+    On sigma = 0 the approach speed is the terminal one near e = 0 and, beyond the radius where the
+    two meet, the speed from which the acceleration a stops within |e| (v dv/d|e| = a on the cap)."""
+    mag = abs(e)
+    term = beta * mag**power
+    cap = math.sqrt(2.0 * brake * mag) if brake < math.inf else math.inf
+    speed = term if term <= cap else cap
+    return de + (speed if e > 0.0 else -speed)
+
+
+@njit(cache=True)
+def braking_terminal_drift(e, de, beta, power, beta_power, power_less_one, e_min, brake):
+    """d/dt of the braking surface's e-term: :func:`terminal_drift` where the terminal part holds,
+    sqrt(a / (2 |e|)) de on the cap (value continuous at the joint, slope r s/|e| -> s/(2|e|))."""
+    mag = abs(e)
+    if brake < math.inf and math.sqrt(2.0 * brake * mag) < beta * mag**power:
+        return math.sqrt(brake / (2.0 * mag)) * de
+    return terminal_drift(e, de, beta_power, power_less_one, e_min)
 
 
 class _PowerTerm:
@@ -123,19 +177,22 @@ class TerminalSurface(_PowerTerm):
     Holding dsigma/dt = 0 needs dde = -beta r |e|^(r-1) de, which is singular: |e|^(r-1) -> inf as
     e -> 0 with de != 0 (the flaw Feng et al. 2002 removed). The guard evaluates |e|^(r-1) at
     max(|e|, e_min): below e_min the term is the finite damping beta r e_min^(r-1) de. It is the
-    only departure from the textbook law; the surface value itself is exact.
+    only departure from the textbook law; the surface value itself is exact. ``brake`` a < inf: the
+    braking surface of TSMC's and FGTSMC's position axes (:func:`braking_terminal_value`).
     """
 
     beta: float
     power: float
     e_min: float
+    brake: float = math.inf
 
     def value(self, e: float, de: float) -> float:
-        return terminal_value(float(e), float(de), self.beta, self.power)
+        return braking_terminal_value(float(e), float(de), self.beta, self.power, self.brake)
 
     def drift(self, e: float, de: float) -> float:
-        """d/dt of beta sig(e)^r = beta r |e|^(r-1) de, with |e| clamped below at e_min."""
-        return terminal_drift(float(e), float(de), self.beta_power, self.power_less_one, self.e_min)
+        """d/dt of the e-term: beta r |e|^(r-1) de with |e| clamped below at e_min (on the braking cap:
+        sqrt(a / (2|e|)) de)."""
+        return braking_terminal_drift(float(e), float(de), self.beta, self.power, self.beta_power, self.power_less_one, self.e_min, self.brake)
 
     def equivalent(self, e: float, de: float) -> float:
         """The error acceleration that keeps sigma constant (the nominal part of the control)."""
