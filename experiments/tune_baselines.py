@@ -137,13 +137,20 @@ GAIN_KNOBS = (Knob("k_position", 0.5, 20.0), Knob("k_attitude", 2.0, 200.0))
 PID_KNOBS = (Knob("w_position", 0.5, 6.0), Knob("w_attitude", 4.0, 60.0), Knob("zeta", 0.4, 2.0), Knob("kappa", 0.005, 1.0))
 # Flown during the study, not in the gains file: PID's gains were chosen for the linear PD and kept for
 # the braking position loop (module docstring; docs/baselines.md, issue 15).
-FIXED: dict[str, dict[str, Any]] = {"pid": {"braking_limit": False}}
+# TSMC's and FGTSMC's likewise for their laws before the issue-15 fixes (the feasible attitude reference,
+# the braking surface; FGTSMC's 1 mm position guard): re-tuned with them, the rule picks gains whose
+# scenario-2 x step is 4-5x slower (docs/baselines.md, "Fixed settings").
+FIXED: dict[str, dict[str, Any]] = {
+    "pid": {"braking_limit": False},
+    "tsmc": {"feasible_reference": False, "braking_surface": False},
+    "fgtsmc": {"feasible_reference": False, "braking_surface": False, "e_min_position": 1e-3},
+}
 
 STUDIES: dict[str, Study] = {
     "pid": Study(PID_KNOBS, _pid, PidGains, FIXED["pid"]),
     "ntsmc": Study((*SURFACE_KNOBS, *GAIN_KNOBS), _sliding(("k_position", "k_attitude")), NtsmcGains, {}),
-    "tsmc": Study((*SURFACE_KNOBS, *GAIN_KNOBS), _sliding(("k_position", "k_attitude")), TsmcGains, {}),
-    "fgtsmc": Study((*SURFACE_KNOBS, *GAIN_KNOBS), _sliding(("k_max_position", "k_max_attitude")), FgtsmcGains, {}),
+    "tsmc": Study((*SURFACE_KNOBS, *GAIN_KNOBS), _sliding(("k_position", "k_attitude")), TsmcGains, FIXED["tsmc"]),
+    "fgtsmc": Study((*SURFACE_KNOBS, *GAIN_KNOBS), _sliding(("k_max_position", "k_max_attitude")), FgtsmcGains, FIXED["fgtsmc"]),
 }
 # name -> (knobs, knobs -> gains flown); the order gives each baseline its random stream (index in SPACES).
 # experiments/tune_proposed.py appends NDOB-AFNTSM here (index 4).
