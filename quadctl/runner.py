@@ -25,7 +25,7 @@ from quadctl.params import PAPER_VEHICLE, VehicleParams
 from quadctl.plant import make_plant
 from quadctl.result import FlightResult
 from quadctl.scenarios import Scenario, get_scenario
-from quadctl.scenarios.scenario import flight_tables
+from quadctl.scenarios.scenario import flight_tables, tables_kept
 from quadctl.vehicles import scaling as _scaled_scenarios  # noqa: F401  (registers crazyflie-1, crazyflie-2, ...)
 from quadctl.stages.base import KINDS, FlightContext, Stage
 from quadctl.stages.sensors import SensorNoise
@@ -200,8 +200,10 @@ def fly(
     kept = kept_signals(ctrl.signal_spec, record_signals)
     n = math.ceil(scen.duration / control_dt - 1e-9)  # samples on [0, T); 0.009 s does not divide 40 or 70 s
     sensed = any(stage.kind == "sensor" for stage in pipeline)
-    need = flight_bytes(n, substeps, every=record_every, sensors=sensed, signals=len(kept),
-                        disturbance_columns=12 if any(stage.kind == "environment" for stage in pipeline) else 6)  # fmt: skip
+    world = any(stage.kind == "environment" for stage in pipeline)
+    need = flight_bytes(n, substeps, every=record_every, sensors=sensed, signals=len(kept), disturbance_columns=12 if world else 6,
+                        tables=not tables_kept(scen, n, control_dt, substeps, physics_dt, disturbance_time_shift),
+                        own_disturbances=world or disturbance_scale != 1.0)  # fmt: skip
     _check_flight_memory(n, need)
     vehicle = vehicle_for_flight(nominal, inertia_variation=inertia_variation, mass_variation=mass_variation, seed=seed)
     sim = make_plant(plant, params=vehicle, timestep=physics_dt)

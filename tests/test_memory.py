@@ -21,8 +21,12 @@ from quadctl.runner import DivergenceLimits, fly
 FIXED = 200_000  # bytes: what flight_bytes leaves out (measured ~0.11 MB), whatever the flight's length
 
 
-def _peak(**kw) -> tuple[int, object]:
+def _peak(fresh_tables: bool = False, **kw) -> tuple[int, object]:
     fly(**kw)  # warm: compiled (or loaded) once, outside the measurement
+    if fresh_tables:  # the scenario's tables evaluated by this flight (else shared with the warm one)
+        from quadctl.scenarios import scenario
+
+        scenario._TABLES.clear()
     tracemalloc.start()
     try:
         result = fly(**kw)
@@ -40,10 +44,12 @@ def _peak(**kw) -> tuple[int, object]:
         dict(controller="ndob-afntsm", scenario="2", record_every=10),
         dict(controller="ndob-afntsm", scenario="2", record_every=100, record_signals=()),  # the set-up's columns are the peak
         dict(controller="tsmc", scenario="1", plant="analytic"),
+        dict(controller="pid", scenario="2", disturbance_scale=1.5),  # its own scaled disturbance rows beside the shared ones
     ],
 )
-def test_the_peak_is_what_flight_bytes_said_before_the_flight(kw):
-    peak, result = _peak(**kw)
+@pytest.mark.parametrize("fresh_tables", [True, False], ids=["own tables", "shared tables"])
+def test_the_peak_is_what_flight_bytes_said_before_the_flight(kw, fresh_tables):
+    peak, result = _peak(fresh_tables, **kw)
     estimate = result.info["memory_bytes"]
     assert 0.97 * estimate <= peak <= estimate + FIXED, (peak, estimate)  # the set-up's scratch columns: a bound within 3 %
 

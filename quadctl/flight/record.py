@@ -35,18 +35,27 @@ def record_rows(steps: int, every: int) -> int:
     return -(-steps // every)
 
 
-def flight_bytes(steps: int, substeps: int, *, every: int = 1, sensors: bool = False, signals: int, disturbance_columns: int = 6) -> int:
+def flight_bytes(
+    steps: int, substeps: int, *, every: int = 1, sensors: bool = False, signals: int, disturbance_columns: int = 6, tables: bool = True, own_disturbances: bool = False
+) -> int:
     """The most bytes of arrays a flight holds at once (what :func:`quadctl.runner.fly` allocates for
     ``steps`` control steps of ``substeps`` physics steps): the references (12 a step), the control
     times and the disturbance rows (one a physics step), with either the set-up's columns (the physics
     times when a control step holds several physics steps, and the scenario's signals evaluating one
     column: :data:`SIGNAL_SCRATCH_COLUMNS`) or the loop's record (its kept rows and a scratch row).
     The result's arrays are views of these, so a finished flight keeps the loop's share less the
-    scratch row. Not counted: the model, plant and controller (about 0.1 MB, whatever the length)."""
+    scratch row. ``tables`` False: the scenario's tables are shared with an earlier flight
+    (:func:`quadctl.scenarios.scenario.flight_tables`), so the flight allocates only its record;
+    ``own_disturbances``: it also makes its own disturbance rows of ``disturbance_columns`` (scaled, or
+    with the world's added) beside the shared ones. Not counted: the model, plant and controller
+    (about 0.1 MB, whatever the length)."""
     record = (record_rows(steps, every) + 1) * record_width(sensors, signals)
+    own = steps * substeps * disturbance_columns if own_disturbances else 0
+    if not tables:
+        return 8 * (own + record)
     physics_times = steps * substeps if substeps > 1 else 0  # one physics step a control step: the control times serve
     setup = physics_times + SIGNAL_SCRATCH_COLUMNS * steps * substeps
-    return 8 * (steps * (len(REFERENCE) + 1) + steps * substeps * disturbance_columns + max(record, setup))
+    return 8 * (steps * (len(REFERENCE) + 1) + steps * substeps * 6 + own + max(record, setup))
 
 
 #: Columns a piecewise signal holds while it evaluates one (quadctl.scenarios.signals: the piece's

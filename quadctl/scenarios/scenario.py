@@ -113,12 +113,23 @@ def _read_only(a: np.ndarray) -> np.ndarray:
     return a
 
 
+def _tables_key(scenario: Scenario, steps: int, control_dt: float, substeps: int, physics_dt: float, time_shift: float) -> tuple:
+    return (id(scenario), steps, float(control_dt), substeps, float(physics_dt), float(time_shift))
+
+
+def tables_kept(scenario: Scenario, steps: int, control_dt: float, substeps: int, physics_dt: float, time_shift: float = 0.0) -> bool:
+    """Whether :func:`flight_tables` holds these tables already (a flight then allocates none of them)."""
+    with _TABLES_LOCK:
+        kept = _TABLES.get(_tables_key(scenario, steps, control_dt, substeps, physics_dt, time_shift))
+    return kept is not None and kept[0] is scenario
+
+
 def flight_tables(scenario: Scenario, steps: int, control_dt: float, substeps: int, physics_dt: float, time_shift: float = 0.0) -> FlightTables:
     """The scenario's tables for ``steps`` control steps of ``control_dt`` (``substeps`` physics steps of
     ``physics_dt`` each), the disturbances played as d(t + ``time_shift``). The last few are kept (keyed
     on the scenario object, which is immutable): every flight of a comparison or of a sweep's samples
     evaluates the same signals on the same grid, a millisecond or two of libm a flight."""
-    key = (id(scenario), steps, float(control_dt), substeps, float(physics_dt), float(time_shift))
+    key = _tables_key(scenario, steps, control_dt, substeps, physics_dt, time_shift)
     with _TABLES_LOCK:
         kept = _TABLES.get(key)
         if kept is not None and kept[0] is scenario:

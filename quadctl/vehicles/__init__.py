@@ -19,7 +19,10 @@ theirs with :func:`register_vehicle` or the entry-point group ``quadctl.vehicles
 
 from __future__ import annotations
 
+import copy
 import dataclasses
+import functools
+import os
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -79,10 +82,16 @@ def vehicle_names() -> list[str]:
 
 
 def default_gain_overrides(vehicle: str, controller: str) -> dict[str, Any]:
-    """The dotted gain overrides of ``vehicle``'s shipped gains file for ``controller`` ({} if none)."""
+    """The dotted gain overrides of ``vehicle``'s shipped gains file for ``controller`` ({} if none).
+    Read once per version of the file (every flight of the vehicle asks: parsing is ~1 ms)."""
     path = get_vehicle(vehicle).gains_file(controller)
     if path is None:
         return {}
+    return copy.deepcopy(_gains_file(str(path), os.stat(path).st_mtime_ns, controller))
+
+
+@functools.lru_cache(maxsize=64)
+def _gains_file(path: str, mtime_ns: int, controller: str) -> dict[str, Any]:
     from quadctl.controllers import controller_entry
     from quadctl.gains import load_gains_file
 
