@@ -333,6 +333,9 @@ def _run_threads(todo: list[Key], job: SweepJob, workers: int, record: Callable,
     threads = [threading.Thread(target=fly_batches, name=f"quadctl-flights-{k}", daemon=True) for k in range(min(workers, len(todo)))]
     for t in threads:
         t.start()
+    import pandas  # noqa: F401  the final table's, imported while the threads fly without the GIL (half a second)
+    import pyarrow  # noqa: F401  each batch's table
+
     running = len(threads)
     try:
         while running:
