@@ -168,7 +168,7 @@ def test_reproduce_takes_the_vehicle_and_refuses_the_paper_vehicles_studies_for_
 
 
 def test_a_crazyflie_reproduction_flies_its_own_scenarios_with_no_paper_numbers():
-    from quadctl.reproduce import run_reproduction
+    from quadctl.reproduce import controllers_in_paper_order, run_reproduction
 
     rep = run_reproduction(vehicle="crazyflie", scenarios=("crazyflie-1",), timings=("zoh",), starts=("origin",), processes=1)
     assert {k[0] for k in rep.results} == {"crazyflie-1"} and not rep.variant  # no paper-matched variant: no paper numbers to match
@@ -176,4 +176,5 @@ def test_a_crazyflie_reproduction_flies_its_own_scenarios_with_no_paper_numbers(
     assert "Vehicle `crazyflie`" in rep.markdown and "## Scenario crazyflie-1" in rep.markdown
     table2 = rep.markdown.split("Table 2: ESI")[1].split("Table 3")[0]
     x_row = next(line for line in table2.splitlines() if line.startswith("| x "))
-    assert x_row.count("(—)") == 5 and "None" not in table2  # ours beside no paper value, for each of the five
+    flown = len(controllers_in_paper_order())  # the five, and any registered (test_registry flies it with one more)
+    assert x_row.count("(—)") == flown and "None" not in table2  # ours beside no paper value, for each controller

@@ -45,7 +45,7 @@ def test_interrupted_reproduction_saves_the_finished_flights(tmp_path, monkeypat
     code = main(["reproduce", "--out", str(tmp_path), "--quick", "--no-video"])
     assert code == 130
     err = [line for line in capsys.readouterr().err.strip().splitlines() if not line.startswith("quadctl: compiling")]  # notices aside
-    total = 2 * len(reproduce.controllers_in_paper_order())  # --quick: both scenarios, one timing and start
+    total = 2 * (len(reproduce.controllers_in_paper_order()) + 1)  # --quick: both scenarios, one timing and start; +1: the paper-matched variant
     assert len(err) == 1 and f"2 of {total} flights" in err[0] and "partial" in err[0], err
     saved = sorted((tmp_path / "partial").glob("*.npz"))
     assert len(saved) == 2

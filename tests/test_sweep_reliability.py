@@ -237,7 +237,8 @@ def test_defect_05_workers_are_bounded_and_sigint_during_the_cluster_start_ends_
     assert "n_workers must be <= " in message and "100000" in message, message
     assert not (tmp_path / "w").exists()  # refused before anything was made
     # Ctrl-C while the LocalCluster starts (the fork server imports quadctl: seconds): the command ends
-    proc = python_m_quadctl("montecarlo", "--controllers", "pid", "--scenario", str(scenario_file), "--runs", "100", "--workers", "2", "--out", str(tmp_path / "c"), "--no-progress")
+    proc = python_m_quadctl("montecarlo", "--controllers", "pid", "--scenario", str(scenario_file), "--runs", "100", "--workers", "2",
+                            "--scheduler", "local", "--out", str(tmp_path / "c"), "--no-progress")  # a LocalCluster: threads start nothing
     deadline = time.monotonic() + 60
     while not _descendants(proc.pid) and time.monotonic() < deadline:  # the fork server is up: the start is under way
         time.sleep(0.02)

@@ -220,10 +220,22 @@ def _scheduler_mode(scheduler: str | None) -> str:
 # --- execution -----------------------------------------------------------------------------------------
 class _Stop:
     signum: int | None = None
+    deferring: bool = False  # the signal only sets the flag: the code running must not be cut mid-way
 
     def check(self) -> None:
         if self.signum is not None:
             raise KeyboardInterrupt
+
+    @contextlib.contextmanager
+    def deferred(self):
+        """A block a signal does not interrupt (it is acted on when the block ends): numba loading or
+        compiling a kernel, cut mid-way, leaves LLVM's state half-built, and the process crashes at exit."""
+        self.deferring = True
+        try:
+            yield
+        finally:
+            self.deferring = False
+        self.check()
 
 
 @contextlib.contextmanager
@@ -239,7 +251,8 @@ def _signals_interrupt():
     def handler(signum, frame):
         if stop.signum is None:
             stop.signum = signum
-            raise KeyboardInterrupt
+            if not stop.deferring:
+                raise KeyboardInterrupt
 
     previous = {s: signal.signal(s, handler) for s in (signal.SIGINT, signal.SIGTERM)}
     try:
@@ -283,8 +296,8 @@ def _threads_fly(names: list[str], job: SweepJob, stop: _Stop) -> bool:
 
     whole = True
     for name in names:
-        stop.check()
-        whole &= warm_flight(name, job)
+        with stop.deferred():  # a signal waits for the kernel to be loaded (or compiled: seconds, once)
+            whole &= warm_flight(name, job)
     return whole
 
 
@@ -333,11 +346,11 @@ def _run_threads(todo: list[Key], job: SweepJob, workers: int, record: Callable,
     threads = [threading.Thread(target=fly_batches, name=f"quadctl-flights-{k}", daemon=True) for k in range(min(workers, len(todo)))]
     for t in threads:
         t.start()
-    import pandas  # noqa: F401  the final table's, imported while the threads fly without the GIL (half a second)
-    import pyarrow  # noqa: F401  each batch's table
-
     running = len(threads)
     try:
+        with stop.deferred():  # an import cut by a signal leaves its extension modules half-built: a crash at exit
+            import pandas  # noqa: F401  the final table's, imported while the threads fly without the GIL (half a second)
+            import pyarrow  # noqa: F401  each batch's table
         while running:
             stop.check()
             try:
