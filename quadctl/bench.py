@@ -70,6 +70,7 @@ class BenchRow:
     setup_ms: float  # per flight: the whole flight less its loop
     target: float
     wall_us_per_step: float = float("nan")  # the whole fly(), wall clock (includes waiting for a busy core)
+    least_ratio: float = float("nan")  # the least whole flight / the least bare loop of the rounds (timeit's rule: noise only adds)
 
     @property
     def met(self) -> bool:
@@ -188,6 +189,7 @@ def run_bench(*, repeats: int = 5, controllers: list[str] | None = None, plants=
             rows.append(BenchRow(
                 name, plant, m["whole"], m["ratio"], m["loop_ratio"], physics, plant_io, m["control"], max(m["loop"] - sum(known), 0.0),
                 (m["whole"] - m["loop"]) * len(r) / 1e3, target(name, plant), m["wall"],
+                min(rounds["whole"]) / min(bares[-repeats:]),
             ))  # fmt: skip
     return statistics.median(bares), rows
 
@@ -349,14 +351,15 @@ def _bare_step_efficiency(processes: int, repeats: int, steps: int = 50_000) -> 
 def format_table(bare: float, rows: list[BenchRow]) -> str:
     lines = [
         f"bare mujoco.mj_step Python loop (RK4, models/quadrotor.xml): {bare:.2f} us/step CPU time (median); ratio = the median",
-        "over flights of the whole fly() / the bare loop run just before it; the split per control step by compiled replays",
+        "over flights of the whole fly() / the bare loop run just before it (the verdict); least / least: the least flight over the least bare loop",
+        "of the rounds (each only gains from noise); the split per control step by compiled replays",
         "",
-        "| controller | plant | whole fly() us/step | ratio | target | met | loop alone ratio | physics us | plant I/O us | control us | loop overhead us | set-up ms/flight | wall us/step |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "| controller | plant | whole fly() us/step | ratio | target | met | least / least | loop alone ratio | physics us | plant I/O us | control us | loop overhead us | set-up ms/flight | wall us/step |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
         lines.append(
-            f"| {r.controller} | {r.plant} | {r.us_per_step:.2f} | {r.ratio:.3f} | {r.target:g} | {'yes' if r.met else 'NO'} | {r.loop_ratio:.3f} | "
+            f"| {r.controller} | {r.plant} | {r.us_per_step:.2f} | {r.ratio:.3f} | {r.target:g} | {'yes' if r.met else 'NO'} | {r.least_ratio:.3f} | {r.loop_ratio:.3f} | "
             f"{r.physics_us:.2f} | {r.plant_io_us:.2f} | {r.control_us:.2f} | {r.overhead_us:.2f} | {r.setup_ms:.2f} | {r.wall_us_per_step:.2f} |"
         )
     return "\n".join(lines)
