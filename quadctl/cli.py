@@ -51,7 +51,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     fly = sub.add_parser("fly", help="fly one controller through one scenario and print its metrics")
     fly.add_argument("--controller", default="ndob-afntsm", help="a registered controller (default ndob-afntsm; quadctl list shows every one, installed ones too)")
-    fly.add_argument("--scenario", default="1", help="1, 2, a registered name, or a scenario .toml file")
+    fly.add_argument("--scenario", default=None, help="1, 2, a registered name, or a scenario .toml file (default: the vehicle's scenario 1: 1, or crazyflie-1)")
     _add_flight_options(fly)
     _add_gains_options(fly)
     fly.add_argument("--record-every", type=int, default=1, metavar="N", help="keep every N-th control step in the result (long flights; default 1: all)")
@@ -73,7 +73,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_perturbation_arguments(fly.add_argument_group("Monte Carlo sample (with --sample; see quadctl montecarlo)"))
 
     cmp = sub.add_parser("compare", help="fly every controller on one scenario; print Tables 2 and 3 in the paper's layout")
-    cmp.add_argument("--scenario", default="1")
+    cmp.add_argument("--scenario", default=None, help="as fly's (default: the vehicle's scenario 1)")
     _add_flight_options(cmp)
     cmp.add_argument("--json", action="store_true", help="one JSON object keyed by controller name")
     cmp.add_argument("--processes", type=int, default=None, help="parallel flights (default: all cores)")
@@ -117,6 +117,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         # MUJOCO_GL wins; quadctl's videos pick their backend themselves (quadctl.video).
         os.environ.setdefault("MUJOCO_GL", "disable")
     try:
+        _default_scenario(args)
         with interrupts.handle():
             from quadctl.gl_check import check_mujoco_gl_variable
 
@@ -176,6 +177,18 @@ def list_entries() -> dict:
 
     return {"controllers": controllers, "vehicles": vehicles, "scenarios": scenarios, "plants": plants, "stages": stages, "fault_cases": faults,
             "limits": limits_report(), "entry_point_problems": problems}  # fmt: skip
+
+
+_DEFAULT_SCENARIO = {"fly": 0, "compare": 0, "view": 1}  # which of the vehicle's paper scenarios a command flies unless told
+
+
+def _default_scenario(args: argparse.Namespace) -> None:
+    """``--scenario`` not given: the vehicle's own flight of the paper's scenario 1 (view: 2), so
+    ``--vehicle crazyflie`` flies the scaled scenario, not the 1.5 kg frame's."""
+    if args.command in _DEFAULT_SCENARIO and getattr(args, "scenario", "") is None:
+        from quadctl.vehicles import get_vehicle
+
+        args.scenario = get_vehicle(getattr(args, "vehicle", "paper")).scenarios[_DEFAULT_SCENARIO[args.command]]
 
 
 class _StderrNotices(logging.StreamHandler):
@@ -569,7 +582,7 @@ COMMANDS = {"list": cmd_list, "fly": cmd_fly, "compare": cmd_compare, "reproduce
 def _add_view_parser(sub) -> None:
     view = sub.add_parser("view", help="fly a controller live in dm_control's viewer (space: run/pause, backspace: reset)")
     view.add_argument("--controller", default="ndob-afntsm", help="a registered controller (default ndob-afntsm)")
-    view.add_argument("--scenario", default="2", help="1, 2 (default), a registered name, or a scenario .toml file")
+    view.add_argument("--scenario", default=None, help="1, 2, a registered name, or a scenario .toml file (default: the vehicle's scenario 2: 2, or crazyflie-2)")
     view.add_argument("--vehicle", default="paper", help="a registered vehicle: paper (default, the 1.5 kg frame) or crazyflie (docs/vehicles.md), as quadctl fly")
     view.add_argument("--start", default="origin", help="origin (default) or reference")
     view.add_argument("--seed", type=int, default=0, help="seed of the inertia draw (default 0), as quadctl fly")
