@@ -23,7 +23,7 @@ import numpy as np
 from quadctl.njit import njit
 
 from quadctl.controllers.base import CompiledController
-from quadctl.controllers.filters import CommandFilterGains, command_filter_advance, command_filter_coefficients, limited_filter_constants, limited_filter_output
+from quadctl.controllers.filters import CommandFilterGains, command_filter_coefficients, limited_filter_advance, limited_filter_constants, limited_filter_output
 from quadctl.controllers.functions import clip, saturate
 from quadctl.controllers.saturation import VirtualLimits
 from quadctl.layout import index_layout, names_of, pack
@@ -148,14 +148,10 @@ def loop_advance(m, p):
     mean rate and acceleration its output took for this step)."""
     L, P = LOOP, LOOP_PARAMS
     a11, a12, a21, a22, b1, b2, dt = p[P.a11], p[P.a12], p[P.a21], p[P.a22], p[P.b1], p[P.b2], p[P.dt]
-    if math.isinf(p[P.acc_max_phi]):
-        m[L.phi_x1], m[L.phi_x2] = command_filter_advance(m[L.phi_x1], m[L.phi_x2], m[L.phi_d], a11, a12, a21, a22, b1, b2)
-    else:
-        m[L.phi_x1], m[L.phi_x2] = m[L.phi_x1] + m[L.dphi_c] * dt, m[L.phi_x2] + m[L.ddphi_c] * dt
-    if math.isinf(p[P.acc_max_theta]):
-        m[L.theta_x1], m[L.theta_x2] = command_filter_advance(m[L.theta_x1], m[L.theta_x2], m[L.theta_d], a11, a12, a21, a22, b1, b2)
-    else:
-        m[L.theta_x1], m[L.theta_x2] = m[L.theta_x1] + m[L.dtheta_c] * dt, m[L.theta_x2] + m[L.ddtheta_c] * dt
+    m[L.phi_x1], m[L.phi_x2] = limited_filter_advance(m[L.phi_x1], m[L.phi_x2], m[L.phi_d], a11, a12, a21, a22, b1, b2,
+                                                      p[P.acc_max_phi], m[L.dphi_c], m[L.ddphi_c], dt)  # fmt: skip
+    m[L.theta_x1], m[L.theta_x2] = limited_filter_advance(m[L.theta_x1], m[L.theta_x2], m[L.theta_d], a11, a12, a21, a22, b1, b2,
+                                                          p[P.acc_max_theta], m[L.dtheta_c], m[L.ddtheta_c], dt)  # fmt: skip
 
 
 @dataclass(frozen=True)

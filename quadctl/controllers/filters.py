@@ -26,14 +26,13 @@ constant acceleration over the step.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 from quadctl.njit import njit
 
-import math
-
-from quadctl.controllers.functions import braking_error
+from quadctl.controllers.functions import braking_error, saturate
 from quadctl.errors import require, require_positive
 
 
@@ -97,8 +96,7 @@ def limited_filter_output(x1, x2, u, a11, a12, a21, a22, b1, b2, inv_dt, a_max, 
     if abs(acceleration) <= a_max and abs(e) * k * k <= a_max:
         return rate, acceleration
     v_d = k * braking_error(e, k, a_max)
-    acceleration = (v_d + (x2 - v_d) * decay - x2) * inv_dt  # the velocity loop's exact mean over the step
-    acceleration = a_max if acceleration > a_max else (-a_max if acceleration < -a_max else acceleration)
+    acceleration = saturate((v_d + (x2 - v_d) * decay - x2) * inv_dt, a_max)  # the velocity loop's exact mean over the step
     return x2 + 0.5 * acceleration / inv_dt, acceleration
 
 
@@ -106,6 +104,15 @@ def limited_filter_output(x1, x2, u, a11, a12, a21, a22, b1, b2, inv_dt, a_max, 
 def command_filter_advance(x1, x2, u, a11, a12, a21, a22, b1, b2):
     """The filter state one step on (exact ZOH discretization)."""
     return a11 * x1 + a12 * x2 + b1 * u, a21 * x1 + a22 * x2 + b2 * u
+
+
+@njit(cache=True)
+def limited_filter_advance(x1, x2, u, a11, a12, a21, a22, b1, b2, a_max, rate, acceleration, dt):
+    """The filter state one step on: the exact ZOH step for the linear filter (a_max = inf), else the
+    step its :func:`limited_filter_output` handed out (constant mean ``rate`` and ``acceleration``)."""
+    if a_max == math.inf:
+        return command_filter_advance(x1, x2, u, a11, a12, a21, a22, b1, b2)
+    return x1 + rate * dt, x2 + acceleration * dt
 
 
 def command_filter_coefficients(gains: CommandFilterGains, dt: float) -> tuple[float, ...]:
@@ -156,7 +163,4 @@ class CommandFilter:
 
     def advance(self, u: float) -> None:
         """One step on, driven by the input of the last :meth:`output` call (u, as the kernels)."""
-        if math.isinf(self.a_max):
-            self.x1, self.x2 = command_filter_advance(self.x1, self.x2, float(u), *self.coefficients[:6])
-        else:  # the step output() took: constant mean rate and acceleration over the step
-            self.x1, self.x2 = self.x1 + self._rate * self.dt, self.x2 + self._acc * self.dt
+        self.x1, self.x2 = limited_filter_advance(self.x1, self.x2, float(u), *self.coefficients[:6], self.a_max, self._rate, self._acc, self.dt)

@@ -258,7 +258,7 @@ def braking_surface_limits(gains: object) -> Triple:
     with the tuned beta) is above what U_max less a co-directional disturbance (2 - 0.77 m/s^2 after the
     10 s x step of scenario 2) can stop within |e|, so the vehicle overshoots. Beyond the radius where
     beta |e|^r = sqrt(2 a |e|) the braking surface caps the speed at sqrt(2 a |e|) (following it
-    decelerates at exactly a: PID's braking law, pid.braking_error); inside it is the terminal surface
+    decelerates at exactly a: PID's braking law, functions.braking_error); inside it is the terminal surface
     unchanged. a = inf where ``braking_surface`` is False."""
     if not gains.braking_surface:
         return (math.inf,) * 3

@@ -5,7 +5,6 @@ memory instead of loading it on its first flight (seconds per worker on a busy m
 
 from __future__ import annotations
 
-import dataclasses
 import json
 import os
 
@@ -29,16 +28,15 @@ def warm_spec(controllers: list[str], scenario, perturbations, seed: int, fly_op
 
 
 def warm(spec: dict) -> None:
-    """A 0.2 s flight of sample 0 of each controller: loads its compiled step (from numba's cache)."""
+    """The warm-up a threads sweep flies too (:func:`quadctl.montecarlo.table.warm_flight`: a 0.2 s flight of
+    sample 0 of each controller) for the spec: loads each compiled step from numba's cache."""
     from quadctl.montecarlo.sampling import Perturbations
-    from quadctl.montecarlo.table import flight_row
+    from quadctl.montecarlo.table import SweepJob, warm_flight
     from quadctl.scenarios import get_scenario
 
-    scenario = get_scenario(spec.get("scenario") or "1")
-    short = dataclasses.replace(scenario, duration=min(0.2, scenario.duration), transient=0.0)
-    p = Perturbations.from_dict(spec["perturbations"])
+    job = SweepJob(get_scenario(spec.get("scenario") or "1"), Perturbations.from_dict(spec["perturbations"]), int(spec["seed"]), spec.get("options", {}))
     for controller in spec.get("controllers", []):
-        flight_row(controller, short, p, int(spec["seed"]), 0, spec.get("options", {}))  # never raises for a flight
+        warm_flight(controller, job)  # never raises for a flight
 
 
 if os.environ.get(ENVIRONMENT):
