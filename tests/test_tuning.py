@@ -91,7 +91,7 @@ def test_pareto_front_is_the_non_dominated_set_of_the_flights_that_did_not_fail(
 
 
 def _tiny(controller="tsmc", **kw) -> StudyConfig:
-    cond = dataclasses.replace(training_conditions("paper", samples=1), start="reference")
+    cond = dataclasses.replace(training_conditions("paper", samples=1), scenarios=("tuning",), starts=("reference",))
     return StudyConfig(controller, cond, **{"trials": 4, "batch": 2, "startup": 2, "seed": 5, **kw})
 
 
@@ -131,19 +131,35 @@ def test_a_study_is_seeded_resumes_exactly_after_an_interrupt_and_refuses_other_
     assert _numbers(other)[1:] != _numbers(whole)[1:]  # the seed matters
 
 
-def test_flights_on_a_local_dask_cluster_equal_the_serial_ones():
+@pytest.mark.parametrize("scheduler", ["threads", "local"])
+def test_flights_on_threads_or_a_local_dask_cluster_equal_the_serial_ones(scheduler):
     config = _tiny()
-    flights = config.conditions.flights()
-    jobs = [("pid", scen, config.conditions.perturbations, 11, i, config.conditions.fly_options()) for scen, _ in flights for i in (0, 1)]
+    jobs = dataclasses.replace(config.conditions, seed=11, samples=2).jobs("pid")
     serial = FlightPool("serial").rows(jobs)
-    with FlightPool("local", n_workers=2) as pool:
+    with FlightPool(scheduler, n_workers=2) as pool:
         parallel = pool.rows(jobs)
     def comparable(row):  # NaN (no failure time) compares equal to NaN here; wall_s is the one nondeterministic column
         return {k: "nan" if isinstance(v, float) and math.isnan(v) else v for k, v in row.items() if k != "wall_s"}
 
-    assert len(serial) == len(parallel) == 2
-    for a, b in zip(serial, parallel):
+    assert [r["sample_id"] for r in serial] == [0, 1]
+    for a, b in zip(serial, parallel, strict=True):
         assert a["status"] == "ok" and comparable(a) == comparable(b)
+
+
+def test_conditions_fly_every_scenario_from_every_start_on_every_draw():
+    train = training_conditions("paper", samples=2)
+    assert train.scenarios == ("tuning", "tuning-steps") and train.starts == ("origin", "reference")
+    flights = train.flights()
+    assert [(f.scenario.name, f.start, f.sample_id) for f in flights] == [
+        (s, st, i) for s in ("tuning", "tuning-steps") for st in ("origin", "reference") for i in (0, 1)]
+    jobs = train.jobs("pid", gains=make_gains("pid"))
+    assert [j[5]["start"] for j in jobs] == [f.start for f in flights] and all(j[5]["gains"] == make_gains("pid") for j in jobs)
+    assert "gains" not in train.jobs("pid")[0][5]  # no gains: the vehicle's defaults, as quadctl fly flies
+    with pytest.raises(ConfigError, match="starts must be one or more of origin, reference"):
+        dataclasses.replace(train, starts=("hover",))
+    legacy = {**train.to_dict(), "start": "reference"}
+    del legacy["starts"]
+    assert type(train).from_dict(legacy).starts == ("reference",)  # a study recorded with one start still loads
 
 
 def test_the_winner_is_a_gains_file_fly_reads(tmp_path, capsys):
@@ -155,7 +171,7 @@ def test_the_winner_is_a_gains_file_fly_reads(tmp_path, capsys):
         report = tune_and_report(config, tmp_path / "s.db", pool, heldout_samples=1, gains_out=out)
     overrides = load_gains_file(out, "pid", make_gains("pid"))
     assert make_gains("pid", **overrides) == make_gains("pid", **{k: tuple(v) for k, v in report["best"]["overrides"].items()})
-    assert set(report["heldout"]) == {"training", "training scenario, other draws", "scenario 1", "scenario 2"}
+    assert set(report["heldout"]) == {"training", "training flights, other draws", "scenario 1", "scenario 2"}
     assert report["heldout"]["training"]["esi"]["mean"] == pytest.approx(report["best"]["score"]["esi"], rel=1e-12)  # re-flown: the same
     assert report["pareto"] and json.loads(out.with_suffix(".json").read_text())["study"] == "pid-paper-multi"
     capsys.readouterr()
@@ -174,8 +190,8 @@ def test_tune_command_line_checks_its_options_before_any_flight(capsys):
 def test_heldout_conditions_are_other_draws_and_the_vehicles_paper_scenarios():
     train = training_conditions("crazyflie", samples=2)
     held = heldout_conditions(train, samples=3)
-    assert [c.scenarios for c in held.values()] == [("crazyflie-tuning",), ("crazyflie-1",), ("crazyflie-2",)]
-    assert all(c.seed != train.seed and c.samples == 3 and c.vehicle == "crazyflie" for c in held.values())
+    assert [c.scenarios for c in held.values()] == [("crazyflie-tuning", "crazyflie-tuning-steps"), ("crazyflie-1",), ("crazyflie-2",)]
+    assert all(c.seed != train.seed and c.samples == 3 and c.vehicle == "crazyflie" and c.starts == train.starts for c in held.values())
     with pytest.raises(ConfigError, match="held-out seed"):
         heldout_conditions(train, seed=train.seed)
 

@@ -11,7 +11,7 @@ from quadctl.scenarios.files import is_scenario_path, load_scenario_file
 from quadctl.scenarios.paper import scenario_1, scenario_2
 from quadctl.scenarios.scenario import Scenario
 from quadctl.scenarios.signals import Piece, PiecewiseSignal, Sinusoid, cosine
-from quadctl.scenarios.tuning import tuning_scenario
+from quadctl.scenarios.tuning import tuning_scenario, tuning_steps_scenario
 
 #: Scenario factories by name; installed packages add theirs through the entry-point group
 #: ``quadctl.scenarios`` (target: a function returning a Scenario).
@@ -27,7 +27,8 @@ def register_scenario(name: str, factory: Callable[[], Scenario], *, replace: bo
 
 register_scenario("1", scenario_1)
 register_scenario("2", scenario_2)
-register_scenario("tuning", tuning_scenario)  # the training scenario of quadctl tune (neither paper scenario)
+register_scenario("tuning", tuning_scenario)  # the training scenarios of quadctl tune (neither paper scenario)
+register_scenario("tuning-steps", tuning_steps_scenario)
 
 
 def get_scenario(name: str | os.PathLike[str] | Scenario) -> Scenario:

@@ -34,3 +34,31 @@ def tuning_scenario() -> Scenario:
         yaw=PiecewiseSignal.constant(math.radians(-20.0)),
         disturbance=disturbance,
     )
+
+
+def tuning_steps_scenario() -> Scenario:
+    """Steps of 1.6-2.4 m between five points in 3-D, 6 s apart; psi_d = 30 deg; 32 s (neither paper scenario).
+
+    The step responses a paper scenario 2 flight is scored on, taught without flying it: other
+    corners, sizes, directions (z too) and spacing than Table 1's square. Disturbances of its own:
+    sinusoids of other amplitudes, frequencies and phases than eq. (79) to 9 s, then biases with ripple
+    that change at 21 s, between the steps (scenario 2's change with them).
+    """
+    points = ((0.0, 0.5, 0.5, 2.0), (6.0, 2.5, 1.0, 2.0), (12.0, 1.5, 2.8, 2.6), (18.0, 0.5, 0.8, 1.6), (24.0, 2.2, 2.0, 2.2))
+    x, y, z = (PiecewiseSignal(tuple(Piece(p[0], float(p[k])) for p in points)) for k in (1, 2, 3))
+    disturbance = (
+        PiecewiseSignal((Piece(0.0, 0.0, (Sinusoid(0.5, 0.8, 0.3),)), Piece(9.0, -0.6, (Sinusoid(0.2, 1.7),)), Piece(21.0, 0.7))),
+        PiecewiseSignal((Piece(0.0, 0.0, (cosine(0.4, 1.1),)), Piece(9.0, 0.7), Piece(21.0, -0.5, (Sinusoid(0.25, 0.9),)))),
+        PiecewiseSignal((Piece(0.0, 0.0, (Sinusoid(0.6, 0.6, -0.5),)), Piece(9.0, 0.5, (Sinusoid(0.2, 1.4),)), Piece(21.0, -0.4))),
+        PiecewiseSignal((Piece(0.0, 0.0, (Sinusoid(0.3, 1.3),)), Piece(9.0, -0.3), Piece(21.0, 0.5))),
+        PiecewiseSignal((Piece(0.0, 0.0, (cosine(0.5, 0.7),)), Piece(9.0, 0.4), Piece(21.0, -0.3))),
+        PiecewiseSignal((Piece(0.0, 0.0, (Sinusoid(0.3, 0.9),)), Piece(9.0, -0.4), Piece(21.0, 0.2))),
+    )  # fmt: skip
+    return Scenario(
+        name="tuning-steps",
+        description="Tuning: 3-D steps of 1.6-2.4 m every 6 s; own disturbances; 32 s (neither paper scenario)",
+        duration=32.0,
+        position=(x, y, z),
+        yaw=PiecewiseSignal.constant(math.radians(30.0)),
+        disturbance=disturbance,
+    )

@@ -9,6 +9,9 @@ import time as wallclock
 from pathlib import Path
 from typing import Any
 
+SCHEDULER_HELP = ('"threads" (default: threads of this process, as quadctl montecarlo), "local" (a LocalCluster of '
+                  'processes), "serial", or a running cluster tcp://host:8786')
+
 
 def add_tune_parser(sub) -> None:  # noqa: ANN001 - argparse's subparsers action
     p = sub.add_parser("tune", help="tune a controller's gains with Optuna on stated training conditions; write a --gains file")
@@ -26,8 +29,8 @@ def add_tune_parser(sub) -> None:  # noqa: ANN001 - argparse's subparsers action
     p.add_argument("--heldout-samples", type=int, default=10, help="draws of the held-out evaluation (default 10; 0 skips it)")
     p.add_argument("--storage", type=Path, default=None, help="the Optuna SQLite file (default results/tune/NAME.db); the same command resumes it")
     p.add_argument("--out", type=Path, default=None, help="the gains file to write (default results/tune/NAME.toml); NAME.json beside it")
-    p.add_argument("--scheduler", default="local", metavar="ADDRESS", help='"local" (a LocalCluster, default), "serial", or tcp://host:8786')
-    p.add_argument("--workers", type=int, default=None, help="LocalCluster worker processes (default: every usable core)")
+    p.add_argument("--scheduler", default="threads", metavar="ADDRESS", help=SCHEDULER_HELP)
+    p.add_argument("--workers", type=int, default=None, help="threads or LocalCluster processes (default: every usable core)")
     p.add_argument("--json", action="store_true", help="print the result as one JSON object")
 
 
@@ -37,8 +40,8 @@ def add_rank_parser(sub) -> None:  # noqa: ANN001
     p.add_argument("--studies", type=Path, default=None, help="folder of the study results NAME.json (default: experiments/studies/VEHICLE of quadctl's checkout, wherever it is run from)")
     p.add_argument("--samples", type=int, default=10, help="held-out Monte Carlo draws per scenario (default 10)")
     p.add_argument("--out", type=Path, default=Path("results/rank"), help="tables.md, rank.json and the Pareto figure (default results/rank)")
-    p.add_argument("--scheduler", default="local", metavar="ADDRESS")
-    p.add_argument("--workers", type=int, default=None)
+    p.add_argument("--scheduler", default="threads", metavar="ADDRESS", help=SCHEDULER_HELP)
+    p.add_argument("--workers", type=int, default=None, help="threads or LocalCluster processes (default: every usable core)")
 
 
 def config_from_args(args: argparse.Namespace):

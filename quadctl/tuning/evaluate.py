@@ -81,16 +81,15 @@ def evaluate(entries: Sequence[Entry], pool, objective: Objective = Objective())
 
     jobs, spans = [], []
     for e in entries:
-        options = {**e.conditions.fly_options(), **({} if e.gains is None else {"gains": e.gains})}
         flights = e.conditions.flights()
         spans.append((len(jobs), flights))
-        jobs += [(e.controller, scen, e.conditions.perturbations, e.conditions.seed, i, options) for scen, i in flights]
+        jobs += e.conditions.jobs(e.controller, e.gains)
     rows = pool.rows(jobs)
     summaries, grouped = [], []
     for e, (at, flights) in zip(entries, spans):
         mine = rows[at : at + len(flights)]
         torque_max = nominal_params(e.conditions.vehicle).limits.torque_max
-        ok = [(r, scen.duration) for r, (scen, _) in zip(mine, flights) if r["status"] == "ok"]
+        ok = [(r, f.scenario.duration) for r, f in zip(mine, flights) if r["status"] == "ok"]
         summaries.append(Summary(
             label=e.label, controller=e.controller, flights=len(mine), failed=len(mine) - len(ok),
             esi=interval([weighted_esi(r, objective.weights) for r, _ in ok]),

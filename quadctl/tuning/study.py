@@ -190,10 +190,10 @@ def _evaluate(config: StudyConfig, study, trials: list, pool) -> int:
             gains = None
         built.append((trial, overrides, gains))
         if gains is not None:
-            jobs += [(config.controller, scen, cond.perturbations, cond.seed, i, {**cond.fly_options(), "gains": gains}) for scen, i in flights]
+            jobs += cond.jobs(config.controller, gains)
     rows = pool.rows(jobs)
     torque_max = nominal_params(cond.vehicle).limits.torque_max
-    durations = [scen.duration for scen, _ in flights]
+    durations = [f.scenario.duration for f in flights]
     at = 0
     for trial, overrides, gains in built:
         if gains is None:
