@@ -4,16 +4,17 @@ Configuration (the one place it is written; tests/test_tuning.py checks the ship
 the results this writes):
 
 * training conditions: quadctl.tuning.conditions.training_conditions(vehicle, samples=SAMPLES): the
-  ``tuning`` scenario (``crazyflie-tuning`` on the Crazyflie), MuJoCo plant, SAMPLES Monte Carlo draws
-  of vehicle (30 % inertia, 10 % mass), disturbance (x U(0.5, 1.5), phase U(0, 2 pi) s) and start
-  (0.2 m, 0.05 rad) from seed TRAINING_SEED;
-* budget: TRIALS candidates x SAMPLES flights per controller, the same for all five; TPE (multivariate,
+  ``tuning`` and ``tuning-steps`` scenarios (``crazyflie-tuning``, ``crazyflie-tuning-steps`` on the
+  Crazyflie), each from both starts (origin, reference), MuJoCo plant, SAMPLES Monte Carlo draws of
+  vehicle (30 % inertia, 10 % mass), disturbance (x U(0.5, 1.5), phase U(0, 2 pi) s) and start
+  (0.2 m, 0.05 rad) from seed TRAINING_SEED: 2 x 2 x SAMPLES flights per candidate;
+* budget: TRIALS candidates x those flights per controller, the same for all five; TPE (multivariate,
   constant liar), BATCH candidates per batch, STARTUP random ones first, sampler seed SEED; candidate 0
   the defaults (scaled to the vehicle);
 * objective: single: weighted ESI x + y + z with the torque-roughness guard (2 swings/s); multi: ESI
   and roughness, the Pareto front;
-* held out: HELDOUT_SAMPLES draws of seed HELDOUT_SEED on the training scenario and on both of the
-  vehicle's paper scenarios.
+* held out: HELDOUT_SAMPLES draws of seed HELDOUT_SEED on the training flights and on both of the
+  vehicle's paper scenarios, from both starts.
 
 Run:  python experiments/tune_studies.py [--vehicles paper crazyflie] [--workers 2]
 Writes experiments/studies/<vehicle>/<study>.json (the results, small), the winners' gains files
@@ -35,7 +36,7 @@ from quadctl.controllers import BUILTIN_CONTROLLERS
 from quadctl.tuning.conditions import TRAINING_SEED, training_conditions
 from quadctl.tuning.study import StudyConfig
 
-TRIALS, SAMPLES, BATCH, STARTUP, SEED = 40, 2, 8, 10, 0
+TRIALS, SAMPLES, BATCH, STARTUP, SEED = 96, 3, 8, 16, 0
 HELDOUT_SAMPLES = 8
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
@@ -66,13 +67,13 @@ def compact_json(obj) -> str:
 
 
 def montecarlo_rate(vehicle: str, workers: int) -> dict:
-    """Flights/s of `quadctl montecarlo` on the training flights (its own LocalCluster of ``workers``)."""
+    """Flights/s of `quadctl montecarlo` on the first training scenario (its default scheduler, threads, ``workers`` of them)."""
     from quadctl.montecarlo import run_montecarlo
 
     cond = training_conditions(vehicle, samples=SAMPLES)
     began = time.perf_counter()
-    df = run_montecarlo(list(BUILTIN_CONTROLLERS), cond.scenarios[0], runs=8, seed=cond.seed, perturbations=cond.perturbations,
-                        n_workers=workers, progress=False, **cond.fly_options())  # fmt: skip
+    df = run_montecarlo(list(BUILTIN_CONTROLLERS), cond.scenarios[0], runs=40, seed=cond.seed, perturbations=cond.perturbations,
+                        n_workers=workers, progress=False, **cond.fly_options(cond.starts[0]))  # fmt: skip
     wall = time.perf_counter() - began
     return {"flights": len(df), "wall_s": wall, "flights_per_s": len(df) / wall}
 
@@ -96,7 +97,7 @@ def main() -> None:
     for vehicle in args.vehicles:
         storage = ROOT / "results" / "studies" / f"{vehicle}.db"
         began, flown = time.perf_counter(), 0
-        with FlightPool("local", n_workers=args.workers) as pool:
+        with FlightPool("threads", n_workers=args.workers) as pool:
             for mode in args.modes:
                 for controller in args.controllers:
                     config = study_config(controller, vehicle, mode)
