@@ -20,15 +20,15 @@
     torque    Q_i = kappa T_i, kappa = 0.005964552 m        Förster 2015 (rotor torque per newton of thrust)
 
   Actuation is the paper's input vector U1..U4 at the centre of mass (as models/quadrotor.xml), limited to
-  what four rotors in [0, T_max] give at the corners of the X-frame mixer (the rule of quadctl.mixer's
-  authority() for the paper's "+" frame):
+  what four rotors in [0, T_max] give at the corners of the X-frame mixer (quadctl.mixer's authority() of
+  the "x" layout, read from models/crazyflie_rotors.xml):
     U1  collective thrust         [0, 4 T_max]                = [0, 0.575] N     (thrust/weight 2.17)
     U2  roll torque               +-2 (d / sqrt 2) T_max      = +-0.0093515 N m
     U3  pitch torque              +-2 (d / sqrt 2) T_max      = +-0.0093515 N m
     U4  yaw torque                +-2 kappa T_max             = +-0.0017148 N m
   Eq. (6) drag with the paper vehicle's time constants: k1..k3 = 0.01 1/s (the paper's), and k4..k6 =
   0.01 N m s/rad scaled by the ratio of the inertias (the same angular decay rate, 0.47 1/s roll/pitch,
-  0.27 1/s yaw). Gravity 9.81 m/s^2. No rotors variant: quadctl.mixer models the paper's "+" frame only.
+  0.27 1/s yaw). Gravity 9.81 m/s^2. The same body with four rotors: models/crazyflie_rotors.xml.
 -->
 <mujoco model="crazyflie">
   <compiler angle="radian" inertiafromgeom="false" autolimits="false"/>

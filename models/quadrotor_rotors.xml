@@ -13,6 +13,8 @@
   Per-rotor limits 0 <= T_i <= 26.55/4 N keep U1 within eq. (76); l*T_max = 1.49 N m covers the
   +-1 N m roll/pitch limits of eq. (76), but 2*kappa*T_max = 0.21 N m is the most yaw torque real
   rotors give: the +-1 N m yaw limit of eq. (76) is not reachable with rotors (see docs/paper-notes.md).
+  quadctl_input_limits holds eq. (76): the controllers' limits, which the plant clamps a command to
+  before mixing (as the body plant does); what the rotors cannot give of it is clipped per rotor.
   quadctl.mixer reads l, kappa and T_max back from this compiled model.
 -->
 <mujoco model="quadrotor_rotors">
@@ -24,6 +26,7 @@
   <custom>
     <numeric name="quadctl_drag_linear" data="0.01 0.01 0.01"/>   <!-- k1 k2 k3, 1/s, eq. (6) -->
     <numeric name="quadctl_drag_angular" data="0.01 0.01 0.01"/>  <!-- k4 k5 k6, N m s/rad, eq. (6) -->
+    <numeric name="quadctl_input_limits" data="0 26.55 1 1 1"/>   <!-- U1 min, U1 max, |U2|, |U3|, |U4| max: eq. (76) -->
   </custom>
 
   <visual>

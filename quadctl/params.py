@@ -16,6 +16,8 @@ from quadctl.errors import ConfigError, require, require_finite, require_positiv
 #: Names in the MJCF <custom> section holding eq. (6)'s drag coefficients.
 DRAG_LINEAR_FIELD = "quadctl_drag_linear"
 DRAG_ANGULAR_FIELD = "quadctl_drag_angular"
+#: A rotor model's <numeric> of the input limits the plant clamps to: U1 min, U1 max, |U2|, |U3|, |U4| max.
+INPUT_LIMITS_FIELD = "quadctl_input_limits"
 VEHICLE_BODY = "quadrotor"
 #: Name in the MJCF <custom> section of the <text> naming the vehicle (quadctl.vehicles); absent: "paper".
 VEHICLE_NAME_FIELD = "quadctl_vehicle"
@@ -147,11 +149,17 @@ def _limits_from_model(model: mujoco.MjModel) -> ActuatorLimits:
             torque_max=tuple(_symmetric_bound(model, i) for i in (1, 2, 3)),
         )
     if names == ["T1", "T2", "T3", "T4"]:
-        # Rotor model: the controllers still see the limits of eq. (76); the rotors clip what they can't do.
+        # Rotor model: its <numeric> states the vehicle's eq. (76) limits (those of its body model); the
+        # plant clamps to them and the rotors clip what they can't do. The mixer checks the rotors.
         from quadctl.mixer import RotorMixer
 
-        mixer = RotorMixer.from_model(model)
-        return ActuatorLimits(thrust_min=0.0, thrust_max=4.0 * mixer.rotor_thrust_max, torque_max=(1.0, 1.0, 1.0))
+        RotorMixer.from_model(model)
+        try:
+            data = tuple(float(v) for v in model.numeric(INPUT_LIMITS_FIELD).data)
+        except KeyError:
+            raise ConfigError(f"rotor model has no <numeric name={INPUT_LIMITS_FIELD!r}> holding U1 min, U1 max, |U2|, |U3|, |U4| max") from None
+        require(len(data) == 5, f"<numeric {INPUT_LIMITS_FIELD}>", "5 values (U1 min, U1 max, |U2|, |U3|, |U4| max)", data)
+        return ActuatorLimits(thrust_min=data[0], thrust_max=data[1], torque_max=data[2:])
     raise ConfigError(f"model actuators must be U1..U4 or T1..T4, got {names}")
 
 

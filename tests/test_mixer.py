@@ -46,6 +46,11 @@ def test_mixer_reads_eq5_constants_from_model():
     check("kappa = nu / b", abs(mx.yaw_coefficient - NU / B) / (NU / B), 1e-12)
     check("T_max = b Omega_max^2", abs(mx.rotor_thrust_max - B * OMEGA_MAX**2), 1e-12)
     check("4 T_max = U1 max of eq. (76)", abs(4 * mx.rotor_thrust_max - 26.55), 1e-12)
+    assert mx.layout == "+"
+    # The limits the rotor plant clamps to (the model's quadctl_input_limits) are eq. (76), as the body
+    # model's, and its U1 max is exactly the 4 T_max it was before the numeric existed.
+    limits = build_model("rotors")[1].limits
+    assert limits == build_model("body")[1].limits and limits.thrust_max == 4.0 * mx.rotor_thrust_max
 
 
 def test_mixer_matrix_rank_and_singular_values():

@@ -12,7 +12,7 @@ from collections.abc import Callable
 
 from quadctl.errors import ConfigError
 from quadctl.model import PAPER_TIMESTEP
-from quadctl.params import VehicleParams
+from quadctl.params import PAPER_VEHICLE, VehicleParams
 from quadctl.plant.analytic import Eq6Plant, NewtonEulerPlant
 from quadctl.plant.base import Plant
 from quadctl.mixer import MotorModel
@@ -33,9 +33,16 @@ def register_plant(name: str, factory: PlantFactory, *, replace: bool = False) -
 register_plant("mujoco", lambda params, timestep: MujocoPlant("body", params=params, timestep=timestep))
 register_plant("mujoco-generalized", lambda params, timestep: MujocoPlant("body", params=params, timestep=timestep, wrench="generalized"))
 register_plant("rotors", lambda params, timestep: MujocoPlant("rotors", params=params, timestep=timestep))
-register_plant("rotors-motors", lambda params, timestep: MujocoPlant("rotors", params=params, timestep=timestep, motors=MotorModel()))
+register_plant("rotors-motors", lambda params, timestep: MujocoPlant("rotors", params=params, timestep=timestep, motors=_motors(params)))
 register_plant("analytic", lambda params, timestep: Eq6Plant(_model_params(params), timestep=timestep))
 register_plant("newton-euler", lambda params, timestep: NewtonEulerPlant(_model_params(params), timestep=timestep))
+
+
+def _motors(params: VehicleParams | None) -> MotorModel:
+    """The flown vehicle's motor model (quadctl.vehicles; the paper's: MotorModel())."""
+    from quadctl.vehicles import get_vehicle
+
+    return get_vehicle(params.name if params is not None else PAPER_VEHICLE).motor_model()
 
 
 def _model_params(params: VehicleParams | None) -> VehicleParams:

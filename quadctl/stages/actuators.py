@@ -74,7 +74,7 @@ class TorqueLimitFault(ActuatorStage):
 
 @dataclass(frozen=True)
 class RotorThrustFault(ActuatorStage):
-    """Rotor ``rotor`` (1..4, layout of models/quadrotor_rotors.xml) delivers ``fraction`` of its
+    """Rotor ``rotor`` (1..4, numbered as in the vehicle's rotor model: quadctl.mixer's layouts) delivers ``fraction`` of its
     commanded thrust for [start, end). A Python stage: it acts on the plant's rotors."""
 
     rotor: int

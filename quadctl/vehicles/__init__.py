@@ -2,8 +2,9 @@
 
 ``--vehicle NAME`` (fly, compare, montecarlo, tune, rank, view, reproduce, ``quadctl.env.load(vehicle=)``) picks one. A
 :class:`Vehicle` names its MJCF files per model variant ("body": U1..U4 at the centre of mass;
-"rotors": four rotors, where the vehicle has one), its flights of the paper's two scenarios, and a
-folder of gains files (``<controller>.toml``, the output of a recorded study, experiments/) that
+"rotors": four rotors, where the vehicle has one), its flights of the paper's two scenarios, its
+motor model (the rotor speed lag of ``--plant rotors-motors``, where one is published), and a folder of
+gains files (``<controller>.toml``, the output of a recorded study, experiments/) that
 replace a controller's dataclass defaults when it flies this vehicle. The numbers themselves live only
 in the MJCF: :func:`quadctl.params.params_from_model` reads them, and its ``<text
 name="quadctl_vehicle">`` says which vehicle a compiled model is, so a perturbed draw of it
@@ -12,8 +13,9 @@ name="quadctl_vehicle">`` says which vehicle a compiled model is, so a perturbed
 Built in: ``paper`` (Wei & Jiang 2023's 1.5 kg frame, models/quadrotor.xml; the baselines' gains
 files gains/paper/ are the grid study of experiments/tune_baselines.py, equal to the dataclass
 defaults; NDOB-AFNTSM has none: it flies the paper's gains) and ``crazyflie`` (Bitcraze Crazyflie
-2.x, models/crazyflie.xml; sources in the file and docs/vehicles.md; gains/crazyflie/ from
-experiments/tune_studies.py). Users add
+2.x, models/crazyflie.xml and its X frame of rotors models/crazyflie_rotors.xml; sources in the
+files and docs/vehicles.md; gains/crazyflie/ from experiments/tune_studies.py; no motor model: the
+published time constants disagree, docs/vehicles.md). Users add
 theirs with :func:`register_vehicle` or the entry-point group ``quadctl.vehicles``.
 """
 
@@ -28,6 +30,7 @@ from pathlib import Path
 from typing import Any
 
 from quadctl.errors import ConfigError, require
+from quadctl.mixer import MotorModel
 from quadctl.params import PAPER_VEHICLE
 from quadctl.registry import Registry
 
@@ -37,13 +40,15 @@ GAINS_DIR = Path(__file__).resolve().parent / "gains"
 @dataclasses.dataclass(frozen=True)
 class Vehicle:
     """One vehicle: ``models`` variant -> MJCF file name in models/, ``scenarios`` its flights of the
-    paper's scenarios 1 and 2, ``gains`` a folder of default gains files (None: the controllers' own)."""
+    paper's scenarios 1 and 2, ``gains`` a folder of default gains files (None: the controllers' own),
+    ``motors`` the rotor speed dynamics of the "rotors-motors" plant (None: that plant is refused)."""
 
     name: str
     summary: str
     models: Mapping[str, str]
     scenarios: tuple[str, ...]
     gains: Path | None = None
+    motors: MotorModel | None = None
 
     def model_file(self, variant: str) -> str:
         if variant not in self.models:
@@ -56,6 +61,12 @@ class Vehicle:
             return None
         path = self.gains / f"{controller}.toml"
         return path if path.is_file() else None
+
+    def motor_model(self) -> MotorModel:
+        """The motor model of ``--plant rotors-motors``; one line if the vehicle has none."""
+        if self.motors is None:
+            raise ConfigError(f"vehicle {self.name!r} has no motor model: --plant rotors-motors needs a published rotor time constant (docs/vehicles.md); fly --plant rotors")
+        return self.motors
 
 
 def _adapt(name: str, loaded: Any) -> Vehicle:
@@ -99,9 +110,9 @@ def _gains_file(path: str, mtime_ns: int, controller: str) -> dict[str, Any]:
 
 
 register_vehicle(Vehicle(PAPER_VEHICLE, "Wei & Jiang (2023): 1.5 kg, J = (0.0211, 0.0212, 0.0366) kg m^2, eq. (76) limits",
-                         {"body": "quadrotor.xml", "rotors": "quadrotor_rotors.xml"}, ("1", "2"), GAINS_DIR / PAPER_VEHICLE))  # fmt: skip
+                         {"body": "quadrotor.xml", "rotors": "quadrotor_rotors.xml"}, ("1", "2"), GAINS_DIR / PAPER_VEHICLE, MotorModel()))  # fmt: skip
 register_vehicle(Vehicle("crazyflie", "Bitcraze Crazyflie 2.x: 27 g, J = (16.6, 16.7, 29.3) 1e-6 kg m^2 (Förster 2015), X frame d = 46 mm",
-                         {"body": "crazyflie.xml"}, ("crazyflie-1", "crazyflie-2"), GAINS_DIR / "crazyflie"))  # fmt: skip
+                         {"body": "crazyflie.xml", "rotors": "crazyflie_rotors.xml"}, ("crazyflie-1", "crazyflie-2"), GAINS_DIR / "crazyflie"))  # fmt: skip
 
 
 __all__ = ["VEHICLES", "Vehicle", "register_vehicle", "get_vehicle", "vehicle_names", "default_gain_overrides"]
