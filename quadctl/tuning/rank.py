@@ -8,9 +8,10 @@
 3. **Pareto fronts**: every controller's front of the multi-objective study (weighted ESI against
    torque roughness, training conditions) in one figure.
 
-Ways 1 and 2 are flown on the vehicle's two paper scenarios on held-out Monte Carlo draws (seed
-:data:`quadctl.tuning.conditions.HELDOUT_SEED`, which no study flew), the same draws for every
-controller; each cell is the mean over the draws with its 95 % Student-t confidence interval.
+Ways 1 and 2 are flown on the vehicle's two paper scenarios, from the training starts (both of the
+paper's), on held-out Monte Carlo draws (seed :data:`quadctl.tuning.conditions.HELDOUT_SEED`, which
+no study flew), the same draws for every controller; each cell is the mean over its flights (draws x
+starts) with its 95 % Student-t confidence interval.
 """
 
 from __future__ import annotations
@@ -80,10 +81,10 @@ def rank_vehicle(vehicle: str, studies: Path, pool, *, samples: int, out: Path) 
     result = {scen: {way: {c: summaries[keys[(scen, way, c)]] for c in names} for way in WAYS} for scen in get_vehicle(vehicle).scenarios}
     out = Path(out)
     figure = plot_fronts(multi, single, out / f"pareto-{vehicle}.png", vehicle)
-    md = ranking_markdown(vehicle, result, samples) + f"\n\n![Pareto fronts]({figure.name})\n"
+    md = ranking_markdown(vehicle, result, samples, base.starts) + f"\n\n![Pareto fronts]({figure.name})\n"
     write_atomic(out / f"tables-{vehicle}.md", md)
     plain = {s: {w: {c: v.to_dict() for c, v in d.items()} for w, d in ways.items()} for s, ways in result.items()}
-    write_atomic(out / f"rank-{vehicle}.json", json.dumps({"vehicle": vehicle, "samples": samples, "seed": HELDOUT_SEED, "ranking": plain,
+    write_atomic(out / f"rank-{vehicle}.json", json.dumps({"vehicle": vehicle, "samples": samples, "starts": list(base.starts), "seed": HELDOUT_SEED, "ranking": plain,
                                                           "pareto": {c: multi[c]["pareto"] for c in names}}, indent=1) + "\n")  # fmt: skip
     return md
 
@@ -94,10 +95,12 @@ def _vehicle_defaults(vehicle: str, controller: str) -> dict[str, Any]:
     return default_gain_overrides(vehicle, controller)
 
 
-def ranking_markdown(vehicle: str, result: dict[str, dict[str, dict[str, Summary]]], samples: int) -> str:
+def ranking_markdown(vehicle: str, result: dict[str, dict[str, dict[str, Summary]]], samples: int, starts: tuple[str, ...] = ("origin",)) -> str:
     """Per scenario: the weighted ESI (x + y + z) and roughness of every controller both ways, mean ±
-    95 % CI over ``samples`` held-out draws, with each way's rank (1 = least ESI; failed flights last)."""
-    lines = [f"### {vehicle}: the ranking two ways, held-out draws (n = {samples} per cell, mean ± 95 % CI)"]
+    95 % CI over ``samples`` held-out draws from each of ``starts``, with each way's rank (1 = least
+    ESI; failed flights last)."""
+    flights = f"{samples} draws x {len(starts)} starts ({', '.join(starts)}) = {samples * len(starts)} flights" if len(starts) > 1 else f"{samples} draws"
+    lines = [f"### {vehicle}: the ranking two ways, held-out draws ({flights} per cell, mean ± 95 % CI)"]
     for scen, ways in result.items():
         lines += ["", f"Scenario {scen}", "",
                   "| controller | today: ESI x+y+z | rank | roughness | one study: ESI x+y+z | rank | roughness |", "|---|---|---|---|---|---|---|"]  # fmt: skip

@@ -118,10 +118,15 @@ def _inertia_ratio(vehicle: str) -> tuple[float, float, float]:
     return tuple(a / b for a, b in zip(ours, paper))
 
 
-# The built-ins: the gains that set each law's bandwidth and robustness, 4 to 6 per controller, two
+# The built-ins: the gains that set each law's bandwidth and robustness, 5 to 7 per controller, two
 # decades around the default (PID's attitude gains in N m per unit scale with the vehicle's inertia).
+# Every sliding-mode law's switching is tanh(sigma / boundary_layer), and the layer's width decides how
+# much it chatters, which the guard judges: it is searched for all four, the same knob for each
+# (docs/tuning.md: without it NDOB-AFNTSM found 5 feasible candidates of 96 on the Crazyflie, the best
+# at ESI 46.5). NDOB-AFNTSM's observer bandwidth (epsilon of eq. (24)) is its disturbance estimate's.
 register_space("pid", (Knob("kp_position"), Knob("ki_position", 0.01, 10.0), Knob("kd_position"),
                        Knob("kp_attitude", per_inertia=True), Knob("ki_attitude", 0.01, 10.0, per_inertia=True), Knob("kd_attitude", per_inertia=True)))  # fmt: skip
 for _name, _k in (("ntsmc", "k"), ("tsmc", "k"), ("fgtsmc", "k_max")):
-    register_space(_name, (Knob("beta_position"), Knob("beta_attitude"), Knob(f"{_k}_position"), Knob(f"{_k}_attitude")))
-register_space("ndob-afntsm", (Knob("alpha_position"), Knob("eta_position"), Knob("alpha_attitude"), Knob("varphi"), Knob("eta_attitude")))
+    register_space(_name, (Knob("beta_position"), Knob("beta_attitude"), Knob(f"{_k}_position"), Knob(f"{_k}_attitude"), Knob("boundary_layer")))
+register_space("ndob-afntsm", (Knob("alpha_position"), Knob("eta_position"), Knob("alpha_attitude"), Knob("varphi"), Knob("eta_attitude"),
+                               Knob("boundary_layer"), Knob("observer_bandwidth", 0.2, 10.0)))  # fmt: skip
