@@ -10,6 +10,7 @@ import math
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from quadctl.cli import main
@@ -144,6 +145,21 @@ def test_flights_on_threads_or_a_local_dask_cluster_equal_the_serial_ones(schedu
     assert [r["sample_id"] for r in serial] == [0, 1]
     for a, b in zip(serial, parallel, strict=True):
         assert a["status"] == "ok" and comparable(a) == comparable(b)
+
+
+def test_tuning_steps_holds_each_of_its_five_points_for_6_s_and_is_no_paper_scenario():
+    from quadctl.scenarios import get_scenario
+
+    scen = get_scenario("tuning-steps")
+    points = ((0.5, 0.5, 2.0), (2.5, 1.0, 2.0), (1.5, 2.8, 2.6), (0.5, 0.8, 1.6), (2.2, 2.0, 2.2))
+    t = np.array([6.0 * k + dt for k in range(5) for dt in (0.0, 3.0, 5.99)])
+    ref = scen.reference(t)
+    np.testing.assert_array_equal(ref[:, :3], np.repeat(points, 3, axis=0))  # piecewise constant: exact
+    steps = [math.dist(a, b) for a, b in zip(points, points[1:])]
+    assert 2.06 <= min(steps) and max(steps) <= 2.45 and scen.duration == 32.0  # the docstring's 2.06-2.45 m
+    assert np.all(ref[:, 9] == pytest.approx(math.radians(30.0), abs=1e-15))
+    for paper in ("1", "2"):  # neither paper scenario's reference at any of these times
+        assert not np.allclose(get_scenario(paper).reference(t)[:, :3], ref[:, :3])
 
 
 def test_conditions_fly_every_scenario_from_every_start_on_every_draw():

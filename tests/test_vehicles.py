@@ -54,7 +54,7 @@ def test_crazyflie_falls_and_rolls_by_the_closed_forms_of_eq6():
 
 def test_paper_scenarios_scale_to_the_crazyflie_by_the_documented_rule():
     t = np.linspace(0.0, 70.0, 2001)
-    for name, paper in (("crazyflie-1", "1"), ("crazyflie-2", "2"), ("crazyflie-tuning", "tuning")):
+    for name, paper in (("crazyflie-1", "1"), ("crazyflie-2", "2"), ("crazyflie-tuning", "tuning"), ("crazyflie-tuning-steps", "tuning-steps")):
         ours, theirs = get_scenario(name), get_scenario(paper)
         assert ours.duration == theirs.duration and ours.steady_windows() == theirs.steady_windows()
         ref, ref_p = ours.reference(t), theirs.reference(t)

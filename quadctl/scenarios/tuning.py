@@ -37,7 +37,7 @@ def tuning_scenario() -> Scenario:
 
 
 def tuning_steps_scenario() -> Scenario:
-    """Steps of 1.6-2.4 m between five points in 3-D, 6 s apart; psi_d = 30 deg; 32 s (neither paper scenario).
+    """Steps of 2.06-2.45 m between five points in 3-D, 6 s apart; psi_d = 30 deg; 32 s (neither paper scenario).
 
     The step responses a paper scenario 2 flight is scored on, taught without flying it: other
     corners, sizes, directions (z too) and spacing than Table 1's square. Disturbances of its own:
@@ -56,7 +56,7 @@ def tuning_steps_scenario() -> Scenario:
     )  # fmt: skip
     return Scenario(
         name="tuning-steps",
-        description="Tuning: 3-D steps of 1.6-2.4 m every 6 s; own disturbances; 32 s (neither paper scenario)",
+        description="Tuning: 3-D steps of 2.1-2.4 m every 6 s; own disturbances; 32 s (neither paper scenario)",
         duration=32.0,
         position=(x, y, z),
         yaw=PiecewiseSignal.constant(math.radians(30.0)),

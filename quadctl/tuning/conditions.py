@@ -2,7 +2,7 @@
 
 Training (:func:`training_conditions`): the two training scenarios of the vehicle, neither a paper
 scenario — ``tuning`` (a hold, a figure-of-eight and a step) and ``tuning-steps`` (3-D steps of
-1.6-2.4 m every 6 s), each with disturbances of its own (``crazyflie-tuning``, ``crazyflie-tuning-steps``:
+2.1-2.4 m every 6 s), each with disturbances of its own (``crazyflie-tuning``, ``crazyflie-tuning-steps``:
 them scaled like the paper's, quadctl.vehicles.scaling) — from both of the paper's start states
 (``origin``: at rest at the origin; ``reference``: on the first reference point), on ``samples``
 Monte Carlo draws of :data:`TRAINING_PERTURBATIONS` (vehicle, disturbance and start) from
