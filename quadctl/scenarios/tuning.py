@@ -1,4 +1,4 @@
-"""The training scenario of ``quadctl tune`` and experiments/tune_baselines.py: neither paper scenario."""
+"""The training scenarios of ``quadctl tune`` (``tuning`` also experiments/tune_baselines.py's): neither a paper scenario."""
 
 from __future__ import annotations
 

@@ -102,7 +102,7 @@ def training_conditions(vehicle: str = "paper", *, samples: int = 3, seed: int =
     from quadctl.vehicles import get_vehicle
 
     get_vehicle(vehicle)
-    require(vehicle in TRAINING_SCENARIOS, "vehicle", f"one with a training scenario ({', '.join(TRAINING_SCENARIOS)})", vehicle)
+    require(vehicle in TRAINING_SCENARIOS, "vehicle", f"one with training scenarios ({', '.join(TRAINING_SCENARIOS)})", vehicle)
     return Conditions(vehicle=vehicle, scenarios=TRAINING_SCENARIOS[vehicle], samples=samples, seed=seed, plant=plant, starts=TRAINING_STARTS)
 
 
