@@ -19,6 +19,7 @@ from quadctl.plant import PLANTS, MujocoPlant, register_plant
 from quadctl.runner import DivergenceLimits, SensorNoise, fly, nominal_params
 from quadctl.scenarios import get_scenario
 from quadctl.signals import Signal
+from quadctl.njit import njit
 from quadctl.stages import ActuatorStage, Push, SensorBias, SensorDrift, SensorDropout, SensorLatency, SensorRate, StuckActuator, TorqueLimitFault
 from quadctl.state import STATE_FIELDS
 
@@ -222,6 +223,32 @@ def test_the_step_source_is_one_order_of_operations():
     loop = loop_source(shape)  # then the physics step(s), then what they applied, into the same row
     assert loop.index("control_step(") < loop.index("physics(") < loop.index("applied(pa, row[")
     assert "applied(" not in src and "record" not in src  # the step sees its row only
+
+
+@njit(cache=True)
+def _bias_through_a_new_array(mem, par, k, t, x):
+    """SensorBias's kernel by way of an array it allocates (which needs numba's reference counting)."""
+    offsets = np.empty(12)
+    for i in range(12):
+        offsets[i] = par[2 + i] if par[0] <= t < par[1] else 0.0
+    for i in range(12):
+        x[i] = x[i] + offsets[i]
+
+
+@dataclasses.dataclass(frozen=True)
+class AllocatingBias(SensorBias):
+    kernel = _bias_through_a_new_array
+
+
+def test_a_kernel_that_allocates_flies_the_counted_loop_bit_for_bit():
+    # The compiled loop runs without numba's reference counting; a part that allocates cannot compile
+    # so, and the flight takes the loop's counted twin: still compiled, the same numbers as the Python path.
+    bias = {"x": 0.02, "phi": -0.01}
+    allocating = fly("pid", SHORT, stages=[AllocatingBias(bias=bias, start=1.0)])
+    assert allocating.info["loop"] == {"compiled": True, "whole_flight": True, "python_parts": []}
+    identical(allocating, fly("pid", SHORT, stages=[SensorBias(bias=bias, start=1.0)]))
+    identical(allocating, fly("pid", SHORT, stages=[AllocatingBias(bias=bias, start=1.0)], python_loop=True))
+    assert np.abs(allocating.states[:, 0] - fly("pid", SHORT).states[:, 0]).max() > 1e-3  # the bias acted
 
 
 def test_a_stage_without_kernel_or_apply_is_refused_clearly():

@@ -101,7 +101,7 @@ def params_layout(typename: str, names: tuple[str, ...]) -> Any:
     return index_layout(typename, names_of(LOOP_PARAMS) + names)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _filter_output(m, i, u, p, a_max):
     """The command filter whose state starts at m[i]: (value, mean rate, mean acceleration) for input u
     (a_max: its acceleration limit, inf for the linear filter)."""
@@ -113,7 +113,7 @@ def _filter_output(m, i, u, p, a_max):
     return m[i], rate, acc
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def loop_attitude_command(m, p, r):
     """From U*_x, U*_y, U*_z in ``m``: eqs. (12)-(13), eq. (8), U1 within eq. (76), the command filter.
 
@@ -132,7 +132,7 @@ def loop_attitude_command(m, p, r):
     return clip(u1s, p[P.thrust_min], p[P.thrust_max])
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def loop_torques(m, p, u1, u):
     """The command (U1, sats(U*_2..U*_4)) into ``u`` from the attitude law's U* in ``m``."""
     L, P = LOOP, LOOP_PARAMS
@@ -142,7 +142,7 @@ def loop_torques(m, p, u1, u):
     u[3] = saturate(m[L.u4_star], p[P.torque_max_z])
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def loop_advance(m, p):
     """Both command filters one step on, driven by this step's phi_d, theta_d (a limited filter: by the
     mean rate and acceleration its output took for this step)."""

@@ -129,27 +129,34 @@ def infer(system: FuzzySystem, sigma: float, dsigma: float) -> FuzzyInference:
 @njit(cache=True)
 def fuzzy_level(sigma, dsigma, sets, table, n):
     """The hot-loop form of :func:`infer` (same numbers): output level in [0, 1] from (sigma, dsigma).
-
     ``sets`` holds (left, peak, right) of the n input sets one after another, ``table`` the n x n
     consequents row by row (sigma set i, dsigma set j). Only the sets whose open support holds an input
     are evaluated (with ``INPUT_SETS`` at most two per input, so at most four rules), in the order
     :func:`infer` sums them.
     """
+    return fuzzy_level_in(sigma, dsigma, sets, 0, table, 0, n)
+
+
+@njit(cache=True)
+def fuzzy_level_in(sigma, dsigma, sets, at, table, table_at, n):
+    """:func:`fuzzy_level` with the sets at ``sets[at:]`` and the table at ``table[table_at:]``: the
+    kernels read both out of their parameter array in place (a slice a step costs an atomic reference
+    count pair; issue 17)."""
     x1, x2 = clip_unit(sigma), clip_unit(dsigma)
     total = weighted = 0.0
     for i in range(n):
-        left, peak, right = sets[3 * i], sets[3 * i + 1], sets[3 * i + 2]
+        left, peak, right = sets[at + 3 * i], sets[at + 3 * i + 1], sets[at + 3 * i + 2]
         if left < x1 < right:
             m1 = triangle_degree(x1, left, peak, right)
             if m1 != 0.0:
                 for j in range(n):
-                    left2, peak2, right2 = sets[3 * j], sets[3 * j + 1], sets[3 * j + 2]
+                    left2, peak2, right2 = sets[at + 3 * j], sets[at + 3 * j + 1], sets[at + 3 * j + 2]
                     if left2 < x2 < right2:
                         m2 = triangle_degree(x2, left2, peak2, right2)
                         if m2 != 0.0:
                             w = m1 * m2
                             total += w
-                            weighted += w * table[i * n + j]
+                            weighted += w * table[table_at + i * n + j]
     return weighted / total if total > 0.0 else 0.0
 
 
@@ -163,6 +170,12 @@ def backward_rate(sigma, previous, started, inv_dt):
 def fuzzy_scheduled_gain(sigma, rate, k_min, span, inv_sigma, inv_dsigma, sets, table, n):
     """K = K_min + (K_max - K_min) level(sigma / sigma_range, dsigma / dsigma_range) (FGTSMC's switching gain)."""
     return k_min + span * fuzzy_level(sigma * inv_sigma, rate * inv_dsigma, sets, table, n)
+
+
+@njit(cache=True)
+def fuzzy_scheduled_gain_in(sigma, rate, k_min, span, inv_sigma, inv_dsigma, p, at, n):
+    """:func:`fuzzy_scheduled_gain` with the sets at ``p[at:]`` and the table right after them."""
+    return k_min + span * fuzzy_level_in(sigma * inv_sigma, rate * inv_dsigma, p, at, p, at + 3 * n, n)
 
 
 class FuzzyScheduler:

@@ -138,7 +138,7 @@ P = params_layout(
 )  # fmt: skip
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _position_control(m, p, i, e, de, v, a_ref):
     """U*_v of eq. (35) on axis i = U_eq (30) + U_sw (32)."""
     s = fast_terminal_value(e, de, p[P.alpha_x + i], p[P.beta_x + i], p[P.power_x + i])  # eq. (27)
@@ -153,7 +153,7 @@ def _position_control(m, p, i, e, de, v, a_ref):
     m[LOOP.ux_star + i] = u_eq - gain * switching(s, p[P.smooth], p[P.inv_width])  # eq. (32)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _position_advance(m, p, i, v, achieved):
     """Observer (18), adaptive bound (34) and compensator (15) of axis i one step on; ``achieved`` is
     eq. (7) at the measured attitude, used unless the observer is fed the commanded U_v."""
@@ -167,7 +167,7 @@ def _position_advance(m, p, i, v, achieved):
     m[M.delta_hat_x + i] = compensator_advance(m[M.delta_hat_x + i], s, delta, p[P.c_bar], p[P.delta_r], p[P.form], p[P.width_x + i], dt)  # p(h) = 1
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _attitude_control(m, p, i, angle, rate, ref, dref, ddref, coupling):
     """U* of eq. (60) on axis i; ``coupling`` = q_i * (product of the other two rates), eq. (11)."""
     e, de = angle - ref, rate - dref
@@ -182,7 +182,7 @@ def _attitude_control(m, p, i, angle, rate, ref, dref, ddref, coupling):
     m[LOOP.u2_star + i] = w_inv * (p[P.drag_phi + i] * rate / w_inv + ddref - coupling - drift - reach) - m[M.delta_hat_phi + i]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _attitude_advance(m, p, i, angle, rate, torque):
     """Adaptive bounds (57)-(59) and compensator (15) of axis i one step on."""
     dt, dz, s = p[P.dt], p[P.dead_zone], m[M.sigma_phi + i]

@@ -135,13 +135,13 @@ M = memory_layout("PidMemory", SIGNALS, per_axis("e", AXES))
 P = params_layout("PidParams", ("c", *(f"{name}_{a}" for name in ("kp", "ki", "kd", "f") for a in AXES), *per_axis("brake", AXES_POS)))
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _axis(m, p, a, e, rate, ref_rate, ref_acc):
     m[M.e_x + a] = e
     return pid_output(e, rate, ref_rate, ref_acc, m[M.integral_x + a], p[P.kp_x + a], p[P.ki_x + a], p[P.kd_x + a], p[P.c], p[P.f_x + a])
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _position_axis(m, p, a, e, rate, ref_rate, ref_acc):
     """As _axis, with the proportional term on the braking-shaped error; the integral keeps the true e."""
     m[M.e_x + a] = e

@@ -21,8 +21,8 @@ from quadctl.njit import njit
 
 from quadctl.controllers.double_loop import LOOP, DoubleLoopController, LoopSettings, loop_advance, loop_attitude_command, loop_torques, memory_layout, params_layout
 from quadctl.controllers.functions import Switching, switching
-from quadctl.controllers.fuzzy import FuzzyScheduler, backward_rate, fuzzy_scheduled_gain
-from quadctl.controllers.surfaces import braking_nonsingular_equivalent, braking_nonsingular_value, braking_terminal_drift, braking_terminal_value
+from quadctl.controllers.fuzzy import FuzzyScheduler, backward_rate, fuzzy_scheduled_gain_in
+from quadctl.controllers.surfaces import braking_nonsingular_surface, braking_terminal_surface
 from quadctl.layout import per_axis
 from quadctl.params import VehicleParams
 from quadctl.signals import per_axis_signals
@@ -71,22 +71,19 @@ def sliding_torque(drag, rate, inertia, ref_acc, coupling, acceleration):
     return drag * rate + inertia * (ref_acc - coupling + acceleration)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _axis(m, p, a, e, de):
     """Sliding axis a (0..5): surface, switching gain, acceleration; sigma and K recorded in ``m``."""
+    beta, power, brake = p[P.beta_x + a], p[P.power_x + a], p[P.brake_x + a]
     if p[P.nonsingular] != 0.0:
-        beta, power, brake = p[P.beta_x + a], p[P.power_x + a], p[P.brake_x + a]
-        s = braking_nonsingular_value(e, de, beta, power, brake)
-        equivalent = braking_nonsingular_equivalent(e, de, beta, power, p[P.ns_gain_x + a], p[P.ns_power_x + a], brake)
+        s, equivalent = braking_nonsingular_surface(e, de, beta, power, p[P.ns_gain_x + a], p[P.ns_power_x + a], brake)
     else:
-        beta, power, brake = p[P.beta_x + a], p[P.power_x + a], p[P.brake_x + a]
-        s = braking_terminal_value(e, de, beta, power, brake)
-        equivalent = -braking_terminal_drift(e, de, beta, power, p[P.beta_power_x + a], p[P.power_less_one_x + a], p[P.e_min_x + a], brake)
+        s, drift = braking_terminal_surface(e, de, beta, power, p[P.beta_power_x + a], p[P.power_less_one_x + a], p[P.e_min_x + a], brake)
+        equivalent = -drift
     if p[P.fuzzy] != 0.0:
         n = int(p[P.fuzzy_n])
-        sets, table = p[FUZZY_START : FUZZY_START + 3 * n], p[FUZZY_START + 3 * n : FUZZY_START + 3 * n + n * n]
         rate = backward_rate(s, m[M.previous_x + a], m[M.started_x + a], p[P.inv_dt])
-        k = fuzzy_scheduled_gain(s, rate, p[P.k_x + a], p[P.k_span_x + a], p[P.inv_sigma_x + a], p[P.inv_dsigma_x + a], sets, table, n)
+        k = fuzzy_scheduled_gain_in(s, rate, p[P.k_x + a], p[P.k_span_x + a], p[P.inv_sigma_x + a], p[P.inv_dsigma_x + a], p, FUZZY_START, n)
         m[M.previous_x + a], m[M.started_x + a] = s, 1.0  # read only at the next step
     else:
         k = p[P.k_x + a]

@@ -105,6 +105,29 @@ def braking_terminal_drift(e, de, beta, power, beta_power, power_less_one, e_min
     return terminal_drift(e, de, beta_power, power_less_one, e_min)
 
 
+@njit(cache=True)
+def braking_terminal_surface(e, de, beta, power, beta_power, power_less_one, e_min, brake):
+    """(sigma, drift) = (:func:`braking_terminal_value`, :func:`braking_terminal_drift`) with beta |e|^r
+    and sqrt(2 a |e|) computed once (the kernels need both every step; the same operations on the same
+    numbers, so the same bits)."""
+    mag = abs(e)
+    term = beta * mag**power
+    cap = math.sqrt(2.0 * brake * mag) if brake < math.inf else math.inf
+    speed = term if term <= cap else cap
+    sigma = de + (speed if e > 0.0 else -speed)
+    if brake < math.inf and cap < term:
+        return sigma, math.sqrt(brake / (2.0 * mag)) * de
+    return sigma, terminal_drift(e, de, beta_power, power_less_one, e_min)
+
+
+@njit(cache=True)
+def braking_nonsingular_surface(e, de, beta, power, gain, equivalent_power, brake):
+    """(sigma, dde) = (:func:`braking_nonsingular_value`, :func:`braking_nonsingular_equivalent`) with
+    g(e) and g'(e) computed once (same bits)."""
+    g, slope = _braking_position(e, beta, power, brake)
+    return g + sig(de, power) / beta, gain * slope * sig(de, equivalent_power)
+
+
 class _PowerTerm:
     """The constants of the beta r |e|^(r-1) de term that the kernels take folded (derived, not stored)."""
 

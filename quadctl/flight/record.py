@@ -67,7 +67,7 @@ SIGNAL_SCRATCH_COLUMNS = 5
 NOT_FINITE, POSITION, TILT, NAN_COMMAND = 1, 2, 3, 10
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def divergence_code(s, r, max_err, max_tilt):
     """0, or why the flight stops: 1 the state is not finite, 2 the position error (sum of |axis
     errors|) exceeds ``max_err``, 3 |phi| or |theta| exceeds ``max_tilt``."""

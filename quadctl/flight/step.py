@@ -63,49 +63,58 @@ def _disturb_lines(shape: StepShape, row: str, indent: str) -> list[str]:
 
 def step_source(shape: StepShape, *, decorate: str = "") -> str:
     """The Python source of ``control_step`` for ``shape`` (``decorate``: a line before the ``def``)."""
-    L = LIMITS
     pa = [f"pa{i}" for i in range(shape.plant_arrays)]
-    args = _step_args(shape)
-    measured = "x" if shape.sensors else "s"
-    command = "ua" if shape.actuators else "u"
     lines = [
         *( [decorate] if decorate else [] ),
-        f"def control_step({', '.join(args)}):",
+        f"def control_step({', '.join(_step_args(shape))}):",
         f"    pa = ({', '.join(pa)}{',' if len(pa) == 1 else ''})",
-        f"    t = k * limits[{L.control_dt}]",
-        f"    s = row[{STATE_AT}:{STATE_AT + 12}]",
-        "    measure(pa, s)",
-        "    r = refs[k]",
-        f"    code = divergence_code(s, r, limits[{L.max_position_error}], limits[{L.max_tilt}])",
-        "    if code != 0:",
-        "        return code",
-    ]
-    if shape.sensors:
-        lines += ["    for i in range(12):", "        x[i] = s[i]"]
-        lines += [f"    sensor{i}(sm{i}, sp{i}, k, t, x)" for i in range(shape.sensors)]
-        lines += [f"    at = int(limits[{L.measured_at}])", "    for i in range(12):", "        row[at + i] = x[i]"]
-    lines.append(f"    u = row[{COMMAND_AT}:{COMMAND_AT + 4}]")
-    if shape.compiled_controller:
-        lines += [
-            f"    controller(cm, cp, {measured}, r, u)",
-            f"    at, start = int(limits[{L.signals_at}]), int(limits[{L.signals_from}])",
-            "    for i in range(signal_index.shape[0]):  # the kept signals (all, unless the flight keeps fewer)",
-            "        row[at + i] = cm[start + signal_index[i]]",
-        ]
-    else:
-        lines += [f"    controller(k, t, {measured}, u)", f"    signals(row[int(limits[{L.signals_at}]):])"]
-    if shape.actuators:
-        lines += ["    for i in range(4):", "        ua[i] = u[i]"]
-        lines += [f"    actuator{i}(am{i}, ap{i}, k, t, ua)" for i in range(shape.actuators)]
-    lines += [
-        f"    channel = clamp_command({command}, limits[{L.lower_u1}:{L.lower_u1 + 4}], limits[{L.upper_u1}:{L.upper_u1 + 4}], uc)",
-        "    if channel != 0:",
-        f"        return {NAN_COMMAND} + channel",
-        "    actuate(pa, uc)",
-        *_disturb_lines(shape, f"dist[k * int(limits[{L.substeps}])]", "    "),
+        *_step_lines(shape, "    ", "return {}"),
         "    return 0",
     ]
     return "\n".join(lines) + "\n"
+
+
+def _step_lines(shape: StepShape, indent: str, fail: str) -> list[str]:
+    """The statements of one control step (module doc) on ``row``, each indented by ``indent``; a
+    failing check runs ``fail`` with its code (``"return {}"`` in the step function; the compiled loop
+    holds the same statements in its own body, where a failure ends the flight at step k)."""
+    L = LIMITS
+    measured = "x" if shape.sensors else "s"
+    command = "ua" if shape.actuators else "u"
+    lines = [
+        f"t = k * limits[{L.control_dt}]",
+        f"s = row[{STATE_AT}:{STATE_AT + 12}]",
+        "measure(pa, s)",
+        "r = refs[k]",
+        f"code = divergence_code(s, r, limits[{L.max_position_error}], limits[{L.max_tilt}])",
+        "if code != 0:",
+        "    " + fail.format("code"),
+    ]
+    if shape.sensors:
+        lines += ["for i in range(12):", "    x[i] = s[i]"]
+        lines += [f"sensor{i}(sm{i}, sp{i}, k, t, x)" for i in range(shape.sensors)]
+        lines += [f"at = int(limits[{L.measured_at}])", "for i in range(12):", "    row[at + i] = x[i]"]
+    lines.append(f"u = row[{COMMAND_AT}:{COMMAND_AT + 4}]")
+    if shape.compiled_controller:
+        lines += [
+            f"controller(cm, cp, {measured}, r, u)",
+            f"at, start = int(limits[{L.signals_at}]), int(limits[{L.signals_from}])",
+            "for i in range(signal_index.shape[0]):  # the kept signals (all, unless the flight keeps fewer)",
+            "    row[at + i] = cm[start + signal_index[i]]",
+        ]
+    else:
+        lines += [f"controller(k, t, {measured}, u)", f"signals(row[int(limits[{L.signals_at}]):])"]
+    if shape.actuators:
+        lines += ["for i in range(4):", "    ua[i] = u[i]"]
+        lines += [f"actuator{i}(am{i}, ap{i}, k, t, ua)" for i in range(shape.actuators)]
+    lines += [
+        f"channel = clamp_command({command}, limits[{L.lower_u1}:{L.lower_u1 + 4}], limits[{L.upper_u1}:{L.upper_u1 + 4}], uc)",
+        "if channel != 0:",
+        "    " + fail.format(f"{NAN_COMMAND} + channel"),
+        "actuate(pa, uc)",
+        *_disturb_lines(shape, f"dist[k * int(limits[{L.substeps}])]", ""),
+    ]
+    return [indent + line for line in lines]
 
 
 #: The code a flight loop adds to a physics kernel's nonzero code.
@@ -119,12 +128,23 @@ def _step_args(shape: StepShape) -> list[str]:
     return ["k", "row", "refs", "dist", "limits", *pa, "cm", "cp", "signal_index", "x", "ua", "uc", "dz", *_stage_args(shape)]
 
 
-def loop_source(shape: StepShape, *, decorate: str = "") -> str:
+def loop_source(shape: StepShape, *, decorate: str = "", inline_step: bool = False) -> str:
     """The source of ``flight_loop``: every control step (``control_step``) on its record row (the
     next row of ``record`` when k is a multiple of ``every``, else ``scratch``), then the physics
     step(s), each held step with its own disturbance row, then the command they applied into the row;
     returns (control steps flown, 0 or the stopping code). Every :data:`STOP_EVERY` steps it looks at
-    ``stop[0]``: set (by another thread), the flight ends with :data:`STOPPED`."""
+    ``stop[0]``: set (by another thread), the flight ends with :data:`STOPPED`.
+
+    ``inline_step`` (the compiled loop): the step's statements written into the loop's body instead of
+    a call of ``control_step``: the same statements on the same numbers, so the same bits, but numba no
+    longer takes and drops a reference to each of the step's ~20 arrays at every call, and LLVM sees the
+    whole step at once. Where every part is one of quadctl's kernels (none allocates an array), the
+    compiled loop is also built without numba's reference counting (``_nrt=False``, which the kernels
+    it calls inherit): every array it touches is an argument, or a view of one, that its caller holds
+    for the whole flight, so the counts guard nothing, and each would cost an atomic operation (some
+    60 a step, the physics kernel's included). Together the two were about half of the compiled
+    step's own cost (issue 17). A user's kernel may allocate, which numba compiles only with the
+    counts: a combination with one keeps them (:func:`_is_quadctl_kernel`)."""
     pa = [f"pa{i}" for i in range(shape.plant_arrays)]
     step_args = _step_args(shape)
     lines = [
@@ -139,9 +159,8 @@ def loop_source(shape: StepShape, *, decorate: str = "") -> str:
         "        if left == 0:",
         "            row, rows, left = record[rows], rows + 1, every",
         "        left -= 1",
-        f"        code = control_step({', '.join(step_args)})",
-        "        if code != 0:",
-        "            return k, code",
+        *(_step_lines(shape, "        ", "return k, {}") if inline_step else
+          [f"        code = control_step({', '.join(step_args)})", "        if code != 0:", "            return k, code"]),
         "        code = physics(pa, physics_arg)",
         "        if code != 0:",
         f"            return k, {PHYSICS_FAILED} + code",
@@ -229,8 +248,9 @@ def _build_compiled(parts: StepParts) -> tuple[Any, Any | None, bool]:
     with_loop = parts.physics is not None
     bindings = {k: v for k, v in parts.namespace().items() if v is not None}
     imports = {name: _import_path(fn) for name, fn in bindings.items()}
+    counted = not all(_is_quadctl_kernel(fn) for fn in bindings.values())
     if all(path is not None for path in imports.values()):
-        cached = _cached_module(parts.shape, imports, with_loop)  # type: ignore[arg-type]
+        cached = _cached_module(parts.shape, imports, with_loop, counted)  # type: ignore[arg-type]
         if cached is not None:
             module, new = cached
             return module.control_step, getattr(module, "flight_loop", None), new
@@ -242,8 +262,20 @@ def _build_compiled(parts: StepParts) -> tuple[Any, Any | None, bool]:
         return step, None, True
     ns["control_step"] = step
     ns2 = dict(ns)
-    exec(compile(loop_source(parts.shape), "<quadctl compiled flight loop>", "exec"), ns2)  # noqa: S102
-    return step, njit(ns2["flight_loop"], nogil=True), True
+    exec(compile(loop_source(parts.shape, inline_step=True), "<quadctl compiled flight loop>", "exec"), ns2)  # noqa: S102
+    return step, njit(ns2["flight_loop"], nogil=True, **({} if counted else _UNCOUNTED)), True
+
+
+#: numba's flag for a function compiled without reference counting (:func:`loop_source`).
+_UNCOUNTED = {"_nrt": False}
+
+
+def _is_quadctl_kernel(fn: Any) -> bool:
+    """``fn`` is one of quadctl's own kernels, none of which allocates an array: the flight loop can
+    then run without numba's reference counting (:func:`loop_source`). A user's kernel may allocate,
+    which numba cannot compile without the counts, so a combination with one flies the counted loop."""
+    module = getattr(getattr(fn, "py_func", fn), "__module__", None) or ""
+    return module == "quadctl" or module.startswith("quadctl.")
 
 
 def _import_path(fn: Any) -> tuple[str, str] | None:
@@ -257,7 +289,7 @@ def _import_path(fn: Any) -> tuple[str, str] | None:
     return (module, qualname) if obj is fn else None
 
 
-def _cached_module(shape: StepShape, imports: dict[str, tuple[str, str]], with_loop: bool) -> Any:
+def _cached_module(shape: StepShape, imports: dict[str, tuple[str, str]], with_loop: bool, counted: bool = True) -> Any:
     """A module file in the cache folder holding the step with ``@njit(cache=True)``: numba caches its
     machine code beside it. The file's name hashes its source and the source files of every module
     its kernels come from, so an edited kernel gets a new step (numba alone would not notice)."""
@@ -266,7 +298,9 @@ def _cached_module(shape: StepShape, imports: dict[str, tuple[str, str]], with_l
         header += [f"import {module} as _m{i}", f"{name} = _m{i}.{qualname}"]
     source = "from numba import njit\n" + "\n".join(header) + "\n\n\n" + step_source(shape, decorate="@njit(cache=True)")
     if with_loop:
-        source += "\n\n" + loop_source(shape, decorate="@njit(cache=True, nogil=True)")  # threads fly at once (montecarlo)
+        # nogil: threads fly at once (montecarlo); _nrt=False: without numba's reference counting (loop_source)
+        decorate = "@njit(cache=True, nogil=True)" if counted else "@njit(cache=True, nogil=True, _nrt=False)"
+        source += "\n\n" + loop_source(shape, decorate=decorate, inline_step=True)
     modules = sorted({m for m, _ in imports.values()})
     digest = hashlib.sha256(source.encode())
     for fingerprint in _source_fingerprints(modules):

@@ -55,7 +55,7 @@ MJ_STEP = _ctypes_mj_step()
 _new_tuple = tuple.__new__  # _new_tuple(State, values) builds the NamedTuple without its Python-level __new__
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def mujoco_measure(pose, twist, s):
     """The measured :class:`State` into ``s`` from the free joint's pose (x, y, z, qw, qx, qy, qz) and
     twist (vx, vy, vz, p, q, r): ZYX Euler angles, and Euler rates through the inverse of eq. (2)."""
@@ -65,14 +65,14 @@ def mujoco_measure(pose, twist, s):
     s[6], s[7], s[8], s[9], s[10], s[11] = twist[0], twist[1], twist[2], dphi, dtheta, dpsi
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def write_wrench(d, scale, wrench):
     """The free joint's generalized force for disturbance accelerations d = (d_p, d_a): (m d_p, J d_a)."""
     for i in range(6):
         wrench[i] = scale[i] * d[i]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def write_wrench_at(d, scale, pose, wrench):
     """:func:`write_wrench` for a row of 12: plus the world force F at the body point r (``point_torque``)."""
     write_wrench(d, scale, wrench)
@@ -84,22 +84,22 @@ def write_wrench_at(d, scale, pose, wrench):
 
 # The compiled read-out and inputs on MujocoPlant.kernel_arrays: (pose, twist, actuator_force, ctrl,
 # wrench, disturbance scale). Each is what the method of the same job does.
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _measure(a, s):
     mujoco_measure(a[0], a[1], s)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _actuate(a, u):
     copy_values(u, a[3], 4)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _disturb(a, d):
     write_wrench_at(d, a[5], a[0], a[4])
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def write_body_wrench(d, scale, pose, xfrc):
     """``xfrc_applied`` of the body for d = (d_p, d_a): world force m d_p, world torque R (J d_a) with R
     the body-to-world rotation of the quaternion pose[3:7] (the body's attitude now). A row of 12 adds
@@ -131,7 +131,7 @@ def _physics(a, mj_step):
     return 0
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _disturb_xfrc(a, d):
     held = a[6]  # the row (12): step() refreshes the world torque from it unless just written
     for i in range(12):
@@ -140,7 +140,7 @@ def _disturb_xfrc(a, d):
     write_body_wrench(d, a[5], a[0], a[4])
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _applied(a, out):
     copy_values(a[2], out, 4)
 
