@@ -139,16 +139,42 @@ def fuzzy_level(sigma, dsigma, sets, table, n):
 
 @njit(cache=True)
 def fuzzy_level_in(sigma, dsigma, sets, at, table, table_at, n):
-    """:func:`fuzzy_level` with the sets at ``sets[at:]`` and the table at ``table[table_at:]``: the
-    kernels read both out of their parameter array in place (a slice a step costs an atomic reference
-    count pair; issue 17)."""
+    """:func:`fuzzy_level` with the sets at ``sets[at:]`` and the table at ``table[table_at:]`` (the
+    kernels read both out of their parameter array in place). The dsigma sets that fire and their
+    degrees do not depend on the sigma set: up to two (all that a partition like ``INPUT_SETS`` fires)
+    are found once, before the sigma sets; with more, each sigma set evaluates them again. Either way
+    the rules are summed in :func:`infer`'s order, with the same products."""
     x1, x2 = clip_unit(sigma), clip_unit(dsigma)
+    j1 = j2 = -1
+    d1 = d2 = 0.0
+    more = False
+    for j in range(n):
+        left2, peak2, right2 = sets[at + 3 * j], sets[at + 3 * j + 1], sets[at + 3 * j + 2]
+        if left2 < x2 < right2:
+            m2 = triangle_degree(x2, left2, peak2, right2)
+            if m2 != 0.0:
+                if j1 < 0:
+                    j1, d1 = j, m2
+                elif j2 < 0:
+                    j2, d2 = j, m2
+                else:
+                    more = True
     total = weighted = 0.0
     for i in range(n):
         left, peak, right = sets[at + 3 * i], sets[at + 3 * i + 1], sets[at + 3 * i + 2]
         if left < x1 < right:
             m1 = triangle_degree(x1, left, peak, right)
             if m1 != 0.0:
+                if not more:
+                    if j1 >= 0:
+                        w = m1 * d1
+                        total += w
+                        weighted += w * table[table_at + i * n + j1]
+                    if j2 >= 0:
+                        w = m1 * d2
+                        total += w
+                        weighted += w * table[table_at + i * n + j2]
+                    continue
                 for j in range(n):
                     left2, peak2, right2 = sets[at + 3 * j], sets[at + 3 * j + 1], sets[at + 3 * j + 2]
                     if left2 < x2 < right2:
