@@ -184,6 +184,26 @@ def test_fgtsmc_waypoints_dryden_departure_removed_by_the_feasible_reference():
     assert _world_y_error("fgtsmc", "waypoints-dryden", 12.0, 5.0, False) > 0.6
 
 
+def test_the_kernels_one_pass_surfaces_are_the_value_and_drift_bit_for_bit():
+    # The sliding kernel computes sigma and its drift (or equivalent) in one pass, beta |e|^r and
+    # sqrt(2 a |e|) once (issue 17): the same operations, so exactly the separate functions' numbers.
+    from quadctl.controllers.surfaces import (
+        braking_nonsingular_equivalent, braking_nonsingular_surface, braking_nonsingular_value,
+        braking_terminal_drift, braking_terminal_surface, braking_terminal_value,
+    )  # fmt: skip
+
+    beta, r, e_min, ns_r = 1.807157, 0.6, 0.026, 5 / 3
+    for a in (1.2, math.inf):
+        for e in (0.0, 1e-4, -0.02, 0.2, -0.21, 0.65, -2.0, 7.5):
+            for de in (0.0, 0.3, -1.1):
+                value, drift = braking_terminal_surface(e, de, beta, r, beta * r, r - 1, e_min, a)
+                assert value == braking_terminal_value(e, de, beta, r, a)
+                assert drift == braking_terminal_drift(e, de, beta, r, beta * r, r - 1, e_min, a)
+                value, equivalent = braking_nonsingular_surface(e, de, beta, ns_r, -beta / ns_r, 2 - ns_r, a)
+                assert value == braking_nonsingular_value(e, de, beta, ns_r, a)
+                assert equivalent == braking_nonsingular_equivalent(e, de, beta, ns_r, -beta / ns_r, 2 - ns_r, a)
+
+
 def test_braking_terminal_surface_is_terminal_near_zero_and_brakes_at_a_beyond():
     from quadctl.controllers.surfaces import braking_terminal_drift, braking_terminal_value, terminal_drift, terminal_value
 

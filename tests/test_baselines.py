@@ -17,7 +17,7 @@ from hypothesis import strategies as st
 from quadctl.controllers import BUILTIN_CONTROLLERS, controller_names, make_gains
 from quadctl.controllers.fgtsmc import FuzzyScheduledGain
 from quadctl.controllers.functions import Switching, sig
-from quadctl.controllers.fuzzy import INPUT_SETS, FuzzyScheduler, FuzzySystem, infer
+from quadctl.controllers.fuzzy import INPUT_SETS, FuzzyScheduler, FuzzySystem, Triangle, infer
 from quadctl.controllers.pid import _PidAxis
 from quadctl.controllers.surfaces import NonsingularTerminalSurface, TerminalSurface
 from quadctl.controllers.double_loop import AttitudeReference
@@ -122,6 +122,18 @@ def test_fuzzy_scheduler_equals_the_reference_inference_and_is_even(sigma, dsigm
     assert fast == pytest.approx(infer(system, sigma, dsigma).output, abs=1e-12)
     assert fast == pytest.approx(FuzzyScheduler(system).level(-sigma, -dsigma), abs=1e-12)
     assert 0.0 <= fast <= 1.0
+
+
+def test_fuzzy_level_with_three_firing_sets_equals_the_reference_inference():
+    # The hot-loop level finds the firing dsigma sets once when at most two fire (INPUT_SETS); wider,
+    # overlapping sets (more fire at 0.1) take its general path: both equal infer().
+    wide_sets = tuple(Triangle(t.label, t.left - 0.4, t.peak, t.right + 0.4) for t in INPUT_SETS)
+    for system in (FuzzySystem(), FuzzySystem(sets=wide_sets)):
+        sched = FuzzyScheduler(system)
+        for sigma in (-1.3, -0.6, -0.25, 0.0, 0.1, 0.37, 0.5, 0.95):
+            for dsigma in (-0.8, -0.1, 0.0, 0.1, 0.6, 1.4):
+                assert sched.level(sigma, dsigma) == pytest.approx(infer(system, sigma, dsigma).output, abs=1e-12)
+    assert sum(t.degree(0.1) > 0.0 for t in wide_sets) > 2  # the general path was taken
 
 
 def test_fuzzy_output_is_the_rule_table_at_the_peaks_and_bilinear_between():
