@@ -275,7 +275,20 @@ def _is_quadctl_kernel(fn: Any) -> bool:
     then run without numba's reference counting (:func:`loop_source`). A user's kernel may allocate,
     which numba cannot compile without the counts, so a combination with one flies the counted loop."""
     module = getattr(getattr(fn, "py_func", fn), "__module__", None) or ""
-    return module == "quadctl" or module.startswith("quadctl.")
+    return _UNCOUNTED_KNOWN and (module == "quadctl" or module.startswith("quadctl."))
+
+
+def _numba_knows_uncounted() -> bool:
+    """numba's CPU target takes the ``_nrt`` option (an internal one, there since long before 0.60;
+    should a numba drop it, flights keep the counted loop instead of failing)."""
+    try:
+        from numba.core.cpu import CPUTargetOptions
+    except ImportError:
+        return False
+    return hasattr(CPUTargetOptions, "_nrt")
+
+
+_UNCOUNTED_KNOWN = _numba_knows_uncounted()
 
 
 def _import_path(fn: Any) -> tuple[str, str] | None:
