@@ -38,6 +38,7 @@ from quadctl.njit import njit
 
 from quadctl.bare import bare_loop_seconds
 from quadctl.controllers import CompiledController, controller_names
+from quadctl.flight.step import UNCOUNTED_OPTIONS
 from quadctl.model import build_model
 from quadctl.plant import make_plant
 from quadctl.plant.base import clamp_command
@@ -82,13 +83,18 @@ def bare_step_us(steps: int, repeats: int) -> float:
     return statistics.median(bare_loop_seconds(steps, repeats)) / steps * 1e6
 
 
-@njit
+# The replays run the flight's kernels as its compiled loop does, without numba's reference counting
+# (quadctl.flight.step.loop_source): counted, each replayed step would carry ~0.1 us the flight does not.
+_replay = njit(**UNCOUNTED_OPTIONS)
+
+
+@_replay
 def _replay_controller(kernel, mem, par, states, refs, u):
     for k in range(states.shape[0]):
         kernel(mem, par, states[k], refs[k], u)
 
 
-@njit
+@_replay
 def _replay_physics(actuate, physics, arrays, physics_arg, commands, uc):
     for k in range(commands.shape[0]):
         for i in range(4):
@@ -97,7 +103,7 @@ def _replay_physics(actuate, physics, arrays, physics_arg, commands, uc):
         physics(arrays, physics_arg)
 
 
-@njit
+@_replay
 def _replay_plant(measure, actuate, disturb, physics, arrays, physics_arg, commands, dist, lower, upper, s, uc):
     for k in range(commands.shape[0]):
         measure(arrays, s)

@@ -289,6 +289,9 @@ def _numba_knows_uncounted() -> bool:
 
 
 _UNCOUNTED_KNOWN = _numba_knows_uncounted()
+#: ``njit`` options of a loop over quadctl's kernels only: without reference counting where numba can
+#: (quadctl.bench's replays, which must run as the flight loop does to split its time).
+UNCOUNTED_OPTIONS: dict[str, bool] = dict(_UNCOUNTED) if _UNCOUNTED_KNOWN else {}
 
 
 def _import_path(fn: Any) -> tuple[str, str] | None:
