@@ -162,6 +162,21 @@ def test_tuning_steps_holds_each_of_its_five_points_for_6_s_and_is_no_paper_scen
         assert not np.allclose(get_scenario(paper).reference(t)[:, :3], ref[:, :3])
 
 
+def test_threads_pool_moves_to_processes_when_a_flight_keeps_a_python_loop(monkeypatch, caplog):
+    """A Python-loop flight holds the GIL, so threads would fly one at a time: the pool warns once and
+    starts a LocalCluster (stubbed here; the rows are then the serial ones)."""
+    started = []
+    monkeypatch.setattr(FlightPool, "_start_local", lambda self: started.append(self.scheduler))
+    python_loop = dataclasses.replace(_tiny().conditions, plant="newton-euler").jobs("pid")  # no compiled kernel for the plant
+    compiled = _tiny().conditions.jobs("pid")
+    with FlightPool("threads", n_workers=2) as pool:
+        assert pool.rows(compiled) and not started  # a compiled flight stays on threads
+        with caplog.at_level("WARNING", logger="quadctl"):
+            rows = pool.rows(python_loop)
+    assert started == ["threads"] and "holds the GIL" in caplog.text
+    assert rows[0]["status"] == "ok" and rows[0]["esi_x"] == FlightPool("serial").rows(python_loop)[0]["esi_x"]
+
+
 def test_conditions_fly_every_scenario_from_every_start_on_every_draw():
     train = training_conditions("paper", samples=2)
     assert train.scenarios == ("tuning", "tuning-steps") and train.starts == ("origin", "reference")

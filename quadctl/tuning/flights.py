@@ -38,7 +38,7 @@ class FlightPool:
         require(n_workers is None or (isinstance(n_workers, int) and n_workers >= 1), "n_workers", "an integer >= 1", n_workers)
         self.scheduler, self.n_workers = scheduler, n_workers
         self.client = self.cluster = None
-        self._warm: dict[str, bool] = {}  # threads: controller -> its flight is one compiled loop
+        self._warm: dict[tuple, bool] = {}  # threads: (controller, options) -> its flight is one compiled loop
 
     def __enter__(self) -> FlightPool:
         if self.scheduler == "local":
@@ -94,14 +94,16 @@ class FlightPool:
         return self._rows_dask(jobs)
 
     def _warmed(self, job: Job) -> bool:
-        """Whether ``job``'s controller flies as one compiled loop (a 0.2 s flight here, once per
-        controller: it loads or compiles the step before any thread flies it)."""
-        controller = job[0]
-        if controller not in self._warm:
+        """Whether ``job``'s flight runs as one compiled loop (a 0.2 s flight here, once per combination
+        of controller and options: it loads or compiles the step before any thread flies it). Gains and
+        the start state change numbers, not parts, so candidates share their controller's warm-up."""
+        controller, options = job[0], job[5]
+        key = (controller, tuple(sorted((k, repr(v)) for k, v in options.items() if k not in ("gains", "start"))))
+        if key not in self._warm:
             from quadctl.montecarlo.table import SweepJob, warm_flight
 
-            self._warm[controller] = warm_flight(controller, SweepJob(job[1], job[2], job[3], job[5]))
-        return self._warm[controller]
+            self._warm[key] = warm_flight(controller, SweepJob(job[1], job[2], job[3], options))
+        return self._warm[key]
 
     def _rows_threads(self, jobs: Sequence[Job]) -> list[dict[str, Any]]:
         """The jobs on :meth:`_threads` threads. On Ctrl-C the flights in progress stop within a few
