@@ -190,14 +190,23 @@ def run_bench(*, repeats: int = 5, controllers: list[str] | None = None, plants=
                 rounds["control"].append(replays.control())
             m = {k: statistics.median(v) for k, v in rounds.items()}
             physics = m["physics"]
-            plant_io = max(m["plant"] - physics, 0.0) if physics == physics else float("nan")
-            known = [v for v in (physics, plant_io, m["control"]) if v == v]
+            # The split's differences are taken within each round (its loop and replays ran back to back, at
+            # nearly one machine speed) and then the median over rounds: a difference of two medians from
+            # different rounds carries the machine's drift, which here is larger than the parts.
+            plant_io = _paired_median(rounds["plant"], rounds["physics"]) if physics == physics else float("nan")
+            parts = [[v for v in (pl if pl == pl else ph, c) if v == v] for pl, ph, c in zip(rounds["plant"], rounds["physics"], rounds["control"])]
+            overhead = statistics.median([lp - sum(known) for lp, known in zip(rounds["loop"], parts)])
             rows.append(BenchRow(
-                name, plant, m["whole"], m["ratio"], m["loop_ratio"], physics, plant_io, m["control"], max(m["loop"] - sum(known), 0.0),
+                name, plant, m["whole"], m["ratio"], m["loop_ratio"], physics, max(plant_io, 0.0), m["control"], max(overhead, 0.0),
                 (m["whole"] - m["loop"]) * len(r) / 1e3, target(name, plant), m["wall"],
                 min(rounds["whole"]) / min(bares[-repeats:]),
             ))  # fmt: skip
     return statistics.median(bares), rows
+
+
+def _paired_median(a: list[float], b: list[float]) -> float:
+    """The median over rounds of ``a - b`` (each round's own difference)."""
+    return statistics.median([x - y for x, y in zip(a, b)])
 
 
 _HEAVY = ("scipy", "scipy.linalg", "rerun", "mediapy", "matplotlib", "pandas", "dask", "distributed")
