@@ -162,6 +162,17 @@ def test_tuning_steps_holds_each_of_its_five_points_for_6_s_and_is_no_paper_scen
         assert not np.allclose(get_scenario(paper).reference(t)[:, :3], ref[:, :3])
 
 
+def test_a_study_on_threads_is_the_serial_study(tmp_path):
+    """One seed, the same candidates and scores whichever scheduler flies them (threads finish out of
+    order; the rows come back in job order)."""
+    config = dataclasses.replace(_tiny(), trials=4, batch=4)
+    with FlightPool("serial") as pool:
+        serial = run_study(config, tmp_path / "serial.db", pool)
+    with FlightPool("threads", n_workers=2) as pool:
+        threads = run_study(config, tmp_path / "threads.db", pool)
+    assert _numbers(threads) == _numbers(serial) and len(_numbers(serial)) == 4
+
+
 def test_threads_pool_moves_to_processes_when_a_flight_keeps_a_python_loop(monkeypatch, caplog):
     """A Python-loop flight holds the GIL, so threads would fly one at a time: the pool warns once and
     starts a LocalCluster (stubbed here; the rows are then the serial ones)."""
