@@ -38,7 +38,7 @@ def add_rank_parser(sub) -> None:  # noqa: ANN001
     p = sub.add_parser("rank", help="the paper's ranking three ways (paper gains vs tuned baselines; all tuned by one study; Pareto fronts)")
     p.add_argument("--vehicle", default="paper", help="paper (default) or crazyflie")
     p.add_argument("--studies", type=Path, default=None, help="folder of the study results NAME.json (default: experiments/studies/VEHICLE of quadctl's checkout, wherever it is run from)")
-    p.add_argument("--samples", type=int, default=10, help="held-out Monte Carlo draws per scenario (default 10)")
+    p.add_argument("--samples", type=int, default=10, help="held-out Monte Carlo draws per scenario and start (default 10)")
     p.add_argument("--out", type=Path, default=Path("results/rank"), help="tables.md, rank.json and the Pareto figure (default results/rank)")
     p.add_argument("--scheduler", default="threads", metavar="ADDRESS", help=SCHEDULER_HELP)
     p.add_argument("--workers", type=int, default=None, help="threads or LocalCluster processes (default: every usable core)")
