@@ -368,7 +368,7 @@ def cmd_fly(args: argparse.Namespace) -> int:
         from quadctl.gl_check import check_offscreen_gl
         from quadctl.video import check_options
 
-        check_options(camera=args.camera, fps=args.fps, width=width, height=height, plant=kwargs["plant"])
+        check_options(camera=args.camera, fps=args.fps, width=width, height=height, plant=kwargs["plant"], vehicle=kwargs.get("vehicle", "paper"))
     sample = None
     if args.sample is not None:  # a Monte Carlo sample: --seed and the perturbations draw its flight
         from quadctl.montecarlo.cli import sample_flight

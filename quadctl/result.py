@@ -20,7 +20,7 @@ import numpy as np
 from quadctl.errors import ConfigError
 from quadctl.frames import wrap_angle
 from quadctl.metrics import ESI_STATES, INPUTS, Metrics, esi, iadu, iau, window_mask
-from quadctl.params import ActuatorLimits
+from quadctl.params import PAPER_VEHICLE, ActuatorLimits
 from quadctl.signals import Signal, find
 from quadctl.state import COMMAND_FIELDS, DISTURBANCE_FIELDS, REFERENCE_FIELDS, STATE_FIELDS
 
@@ -63,6 +63,12 @@ class FlightResult:
     @property
     def ok(self) -> bool:
         return self.status == "ok"
+
+    @property
+    def vehicle(self) -> str:
+        """The flown vehicle's name (``info["vehicle"]["name"]``; the paper's for a result that does not
+        say, as results saved before vehicles had names were all of the paper's)."""
+        return str(self.info.get("vehicle", {}).get("name", PAPER_VEHICLE))
 
     def state(self, name: str) -> np.ndarray:
         return self.states[:, _index(STATE_FIELDS, name, "state")]

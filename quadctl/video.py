@@ -353,11 +353,13 @@ def camera_for(model: mujoco.MjModel, name: str, points: np.ndarray):
     return factory(model, points) if factory is not None else _StillCamera(_fixed_camera(model, name))
 
 
-def check_options(*, camera: str = "chase", fps: int = 30, width: int = 640, height: int = 480, plant: str = "mujoco") -> mujoco.MjModel:
-    """Validate the video options before anything is flown or rendered; return the model to render."""
+def check_options(*, camera: str = "chase", fps: int = 30, width: int = 640, height: int = 480, plant: str = "mujoco",
+                  vehicle: str = "paper") -> mujoco.MjModel:  # fmt: skip
+    """Validate the video options before anything is flown or rendered; return the model to render: the
+    flown vehicle's (its own geoms and cameras), with rotors for a rotors plant."""
     from quadctl.model import build_model
 
-    model, _ = build_model("rotors" if plant == "rotors" else "body")
+    model, _ = build_model("rotors" if plant.startswith("rotors") else "body", vehicle=vehicle)
     _check_int("fps", fps, 1, MAX_FPS)
     _check_int("width", width, 2, int(model.vis.global_.offwidth), even=True)
     _check_int("height", height, 2, int(model.vis.global_.offheight), even=True)
@@ -471,7 +473,7 @@ def render_frames(
     :func:`frame_times`. Every option is checked before the first frame (a generator's body would
     run only when iterated)."""
     _check_result(result)
-    model = check_options(camera=camera, fps=fps, width=width, height=height, plant=result.plant)
+    model = check_options(camera=camera, fps=fps, width=width, height=height, plant=result.plant, vehicle=result.vehicle)
     times = frame_times(result, fps=fps, start=start, duration=duration)
     return _frames(result, model, times, camera=camera, fps=fps, width=width, height=height, reflections=reflections, draft=draft)
 

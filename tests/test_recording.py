@@ -240,3 +240,21 @@ def test_the_flown_path_grows_with_time(flight, tmp_path):
         assert len(points) <= FLOWN_PATH_POINTS + 1
         np.testing.assert_allclose(points[-1], flight.states[k, 0:3], rtol=0, atol=1e-6)  # float32 in the file
         np.testing.assert_allclose(points[0], flight.states[0, 0:3], rtol=0, atol=1e-6)
+
+
+def test_a_crazyflie_flight_is_drawn_with_the_crazyflies_geoms():
+    """The recording's vehicle geoms come from the flown vehicle's model, with rotors for a rotors
+    plant: a Crazyflie's arm capsules span its rotor diagonal, 2 x 0.0325 x sqrt(2) = 0.0919 m
+    (models/crazyflie.xml), not the paper frame's 2 x 0.225 m."""
+    from quadctl.recording.scene import model_variant, vehicle_geoms
+
+    r = fly("pid", "crazyflie-1", vehicle="crazyflie", duration=3.0)
+    assert model_variant(r) == ("body", "crazyflie")
+    assert model_variant(dataclasses.replace(r, plant="rotors")) == ("rotors", "crazyflie")
+
+    def arm_lengths(geoms) -> np.ndarray:
+        return np.asarray(geoms["capsules"].lengths.as_arrow_array().to_pylist(), dtype=float)
+
+    np.testing.assert_allclose(arm_lengths(vehicle_geoms("body", "crazyflie")), 2 * 0.0325 * math.sqrt(2), rtol=1e-6)  # float32 geoms
+    np.testing.assert_allclose(arm_lengths(vehicle_geoms("rotors", "crazyflie")), 2 * 0.0325 * math.sqrt(2), rtol=1e-6)
+    np.testing.assert_allclose(arm_lengths(vehicle_geoms("body")), 2 * 0.225, rtol=1e-6)

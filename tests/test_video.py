@@ -336,3 +336,18 @@ def test_backend_choice_is_recorded():
     backend = gl_backend()
     assert backend in ("egl", "osmesa", "glfw")
     assert os.environ.get("MUJOCO_GL")
+
+
+def test_a_crazyflie_flight_is_rendered_with_the_crazyflies_model():
+    """The video of a flight draws the flown vehicle (its geoms and its cameras, scaled to its size),
+    with rotors for a rotors plant: the hub is models/crazyflie.xml's 15 mm box, not the paper frame's."""
+    r = fly("pid", "crazyflie-1", vehicle="crazyflie", duration=3.0)
+    assert r.vehicle == "crazyflie"
+    for plant in ("mujoco", "rotors"):
+        model = check_options(camera="chase", plant=plant, vehicle=r.vehicle)
+        assert model.body("quadrotor").mass[0] == pytest.approx(0.027, rel=1e-12)
+        assert model.geom("hub").size[0] == pytest.approx(0.015, rel=1e-12)
+        assert (model.actuator(0).name == "T1") == (plant == "rotors")  # the rotors model for a rotors plant
+    paper_chase = check_options(camera="chase").cam_pos[0]
+    cf_chase = check_options(camera="chase", vehicle="crazyflie")
+    assert np.linalg.norm(cf_chase.cam_pos[cf_chase.camera("chase").id]) < 0.3 * np.linalg.norm(paper_chase)  # its own, closer chase camera

@@ -58,12 +58,12 @@ def _write_recording(rec: rr.RecordingStream, tmp: Path, layout: Any, plans: lis
     try:
         rec.send_recording_name(name)
         rec.log("/", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
-        geoms: dict[str, dict[str, rr.AsComponents]] = {}
+        geoms: dict[tuple[str, str], dict[str, rr.AsComponents]] = {}
         for plan in plans:
-            variant = model_variant(plan.result)
-            if variant not in geoms:
-                geoms[variant] = vehicle_geoms(variant)
-            _send_flight(rec, plan, geoms[variant])
+            drawn = model_variant(plan.result)
+            if drawn not in geoms:
+                geoms[drawn] = vehicle_geoms(*drawn)
+            _send_flight(rec, plan, geoms[drawn])
         rec.flush()
     finally:
         rec.disconnect()

@@ -69,18 +69,19 @@ def euler_to_quat_xyzw(phi: np.ndarray, theta: np.ndarray, psi: np.ndarray) -> n
     return np.column_stack([x, y, z, w])
 
 
-def model_variant(result: FlightResult) -> str:
-    """The MJCF model the flight's vehicle is drawn from: with rotors for the rotor plant, else the body."""
-    return "rotors" if result.plant == "rotors" else "body"
+def model_variant(result: FlightResult) -> tuple[str, str]:
+    """The MJCF model the flight's vehicle is drawn from, (variant, vehicle): the flown vehicle's, with
+    rotors for a rotors plant, else its body."""
+    return ("rotors" if result.plant.startswith("rotors") else "body"), result.vehicle
 
 
-def vehicle_geoms(variant: str) -> dict[str, rr.AsComponents]:
-    """The vehicle's geoms from the compiled model, in the vehicle body frame, batched by kind."""
+def vehicle_geoms(variant: str, vehicle: str = "paper") -> dict[str, rr.AsComponents]:
+    """The vehicle's geoms from its compiled model, in the vehicle body frame, batched by kind."""
     import mujoco
 
     from quadctl.model import build_model
 
-    model, _ = build_model(variant)
+    model, _ = build_model(variant, vehicle=vehicle)
     data = mujoco.MjData(model)
     mujoco.mj_forward(model, data)
     root = model.body(VEHICLE_BODY).id
