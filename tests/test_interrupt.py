@@ -52,3 +52,35 @@ def test_interrupted_reproduction_saves_the_finished_flights(tmp_path, monkeypat
     first = FlightResult.load(saved[0])
     assert first.status in ("ok", "diverged") and len(first) > 0
     assert not (tmp_path / "tables.md").exists()  # no table from a partial run
+
+
+def test_a_sweeps_interrupt_turned_into_another_error_is_still_the_interrupt(monkeypatch, tmp_path):
+    """Python 3.11 wraps a KeyboardInterrupt raised in a class body's __set_name__ (an import cut
+    short by the signal, e.g. importlib.metadata's EntryPoint while a cluster starts) in a
+    RuntimeError: once the sweep's signal has arrived, that error is the interrupt (exit 130, the
+    flights kept), not a crash with a traceback (exit 1; seen once in the soak test)."""
+    import os
+    import signal
+
+    import quadctl.montecarlo.sweep as sweep
+
+    def interrupted_import(*args):
+        stop = args[-2]
+        with stop.deferred():  # the handler only records the signal here: the import below is what raises
+            os.kill(os.getpid(), signal.SIGINT)
+            try:
+
+                class _Cut:
+                    def __set_name__(self, owner, name):
+                        raise KeyboardInterrupt
+
+                class _EntryPoint:  # noqa: F841
+                    _match = _Cut()
+            finally:
+                stop.deferring = False  # leave the block by the error, as an import cut short does
+
+    monkeypatch.setattr(sweep, "_sweep", interrupted_import)
+    with pytest.raises(sweep.SweepInterrupted) as caught:
+        sweep.run_montecarlo(["pid"], "1", runs=2, seed=0, out_dir=tmp_path / "mc", progress=False)
+    assert caught.value.signum == signal.SIGINT
+    assert main(["montecarlo", "--controllers", "pid", "--scenario", "1", "--runs", "2", "--out", str(tmp_path / "cli"), "--no-progress", "--no-plots"]) == 130

@@ -115,6 +115,14 @@ def run_montecarlo(
         except KeyboardInterrupt:
             kept = progress_bar[0].n if progress_bar else 0
             raise SweepInterrupted(stop.signum or signal.SIGINT, kept, Path(out_dir) if out_dir is not None else None) from None
+        except Exception:
+            if stop.signum is None:
+                raise
+            # The signal's KeyboardInterrupt turned into another error on its way up (Python wraps one
+            # raised in a class body's __set_name__ as a RuntimeError: an import cut short, e.g.
+            # importlib.metadata's EntryPoint while the cluster starts): it is the interrupt.
+            kept = progress_bar[0].n if progress_bar else 0
+            raise SweepInterrupted(stop.signum, kept, Path(out_dir) if out_dir is not None else None) from None
 
 
 def _sweep(names, scenario, loaded, ids, seed, p, fly_options, mode, scheduler, n_workers, out_dir, resume, progress, stop: _Stop, progress_bar: list):
