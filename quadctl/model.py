@@ -49,6 +49,12 @@ def models_dir() -> Path:
         raise ConfigError(f"{exc} (or set QUADCTL_MODELS to a models/ folder)") from None
 
 
+def drawn_variant(plant: str) -> str:
+    """The model variant a flight on ``plant`` is drawn from (videos, recordings): "rotors" for the
+    rotors plants ("rotors", "rotors-motors": one model), else "body"."""
+    return "rotors" if plant.startswith("rotors") else "body"
+
+
 def model_path(variant: str = "body", vehicle: str = PAPER_VEHICLE) -> Path:
     """The MJCF file of ``vehicle``'s model ``variant`` (quadctl.vehicles)."""
     from quadctl.vehicles import get_vehicle

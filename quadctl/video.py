@@ -357,9 +357,9 @@ def check_options(*, camera: str = "chase", fps: int = 30, width: int = 640, hei
                   vehicle: str = "paper") -> mujoco.MjModel:  # fmt: skip
     """Validate the video options before anything is flown or rendered; return the model to render: the
     flown vehicle's (its own geoms and cameras), with rotors for a rotors plant."""
-    from quadctl.model import build_model
+    from quadctl.model import build_model, drawn_variant
 
-    model, _ = build_model("rotors" if plant.startswith("rotors") else "body", vehicle=vehicle)
+    model, _ = build_model(drawn_variant(plant), vehicle=vehicle)
     _check_int("fps", fps, 1, MAX_FPS)
     _check_int("width", width, 2, int(model.vis.global_.offwidth), even=True)
     _check_int("height", height, 2, int(model.vis.global_.offheight), even=True)

@@ -84,3 +84,20 @@ def test_a_sweeps_interrupt_turned_into_another_error_is_still_the_interrupt(mon
         sweep.run_montecarlo(["pid"], "1", runs=2, seed=0, out_dir=tmp_path / "mc", progress=False)
     assert caught.value.signum == signal.SIGINT
     assert main(["montecarlo", "--controllers", "pid", "--scenario", "1", "--runs", "2", "--out", str(tmp_path / "cli"), "--no-progress", "--no-plots"]) == 130
+
+
+def test_a_sigterm_the_commands_own_handler_raised_ends_the_sweep_as_sigterm(monkeypatch, tmp_path):
+    """A SIGTERM that arrives before the sweep's handler is in place is raised by quadctl.interrupts as
+    Terminated: the sweep ends as SIGTERM (exit 143), not as Ctrl-C (seen once in the local soak test)."""
+    import signal
+
+    import quadctl.montecarlo.sweep as sweep
+    from quadctl.interrupts import Terminated
+
+    def terminated(*args):
+        raise Terminated("SIGTERM")
+
+    monkeypatch.setattr(sweep, "_sweep", terminated)
+    with pytest.raises(sweep.SweepInterrupted) as caught:
+        sweep.run_montecarlo(["pid"], "1", runs=2, seed=0, out_dir=tmp_path / "mc", progress=False)
+    assert caught.value.signum == signal.SIGTERM

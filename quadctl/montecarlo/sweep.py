@@ -23,6 +23,7 @@ from pathlib import Path
 from typing import Any
 
 from quadctl.errors import ConfigError, require
+from quadctl.interrupts import Terminated
 from quadctl.montecarlo.sampling import Perturbations, check_fly_options, index
 from quadctl.montecarlo.store import Key, SweepDirectory
 from quadctl.montecarlo.table import SweepJob, error_row, fly_batch, rows_table
@@ -112,17 +113,16 @@ def run_montecarlo(
         progress_bar: list[_Progress] = []
         try:
             return _sweep(names, scenario, loaded, ids, seed, p, fly_options, mode, scheduler, n_workers, out_dir, resume, progress, stop, progress_bar)
-        except KeyboardInterrupt:
-            kept = progress_bar[0].n if progress_bar else 0
-            raise SweepInterrupted(stop.signum or signal.SIGINT, kept, Path(out_dir) if out_dir is not None else None) from None
-        except Exception:
-            if stop.signum is None:
+        except BaseException as exc:
+            # After the signal any error is the interrupt: its KeyboardInterrupt may have turned into
+            # another on its way up (Python wraps one raised in a class body's __set_name__ as a
+            # RuntimeError: an import cut short, e.g. importlib.metadata's EntryPoint as the cluster starts).
+            if not isinstance(exc, KeyboardInterrupt) and (stop.signum is None or not isinstance(exc, Exception)):
                 raise
-            # The signal's KeyboardInterrupt turned into another error on its way up (Python wraps one
-            # raised in a class body's __set_name__ as a RuntimeError: an import cut short, e.g.
-            # importlib.metadata's EntryPoint while the cluster starts): it is the interrupt.
             kept = progress_bar[0].n if progress_bar else 0
-            raise SweepInterrupted(stop.signum, kept, Path(out_dir) if out_dir is not None else None) from None
+            # no signum: the command's own handler raised it (quadctl.interrupts), before this one was in place
+            signum = stop.signum or (signal.SIGTERM if isinstance(exc, Terminated) else signal.SIGINT)
+            raise SweepInterrupted(signum, kept, Path(out_dir) if out_dir is not None else None) from None
 
 
 def _sweep(names, scenario, loaded, ids, seed, p, fly_options, mode, scheduler, n_workers, out_dir, resume, progress, stop: _Stop, progress_bar: list):

@@ -72,7 +72,9 @@ def euler_to_quat_xyzw(phi: np.ndarray, theta: np.ndarray, psi: np.ndarray) -> n
 def model_variant(result: FlightResult) -> tuple[str, str]:
     """The MJCF model the flight's vehicle is drawn from, (variant, vehicle): the flown vehicle's, with
     rotors for a rotors plant, else its body."""
-    return ("rotors" if result.plant.startswith("rotors") else "body"), result.vehicle
+    from quadctl.model import drawn_variant
+
+    return drawn_variant(result.plant), result.vehicle
 
 
 def vehicle_geoms(variant: str, vehicle: str = "paper") -> dict[str, rr.AsComponents]:
