@@ -19,6 +19,9 @@ tables and figures, sweeps):
   only when complete (``os.replace``, atomic on one file system). A failure or an interrupt part-way
   removes the temporary file and leaves the earlier file at the target untouched. Every file written
   gets the mode ``0666 & ~umask``, as a plain ``open()`` would give it.
+* :func:`write_outputs` runs a command's writers after its work, one line naming an output that could
+  not be written at the end (a disk that filled up meanwhile); :func:`list_written` lists what was
+  written on stderr.
 """
 
 from __future__ import annotations
@@ -28,8 +31,9 @@ import errno
 import os
 import shutil
 import stat
+import sys
 import tempfile
-from collections.abc import Iterator, Mapping
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from pathlib import Path
 
 from quadctl.errors import ConfigError
@@ -257,5 +261,29 @@ def write_failed(path: str | os.PathLike[str], exc: OSError) -> ConfigError:
     return ConfigError(f"could not write {str(path)!r}: {reason}{kept}")
 
 
+def write_outputs(writers: Sequence[tuple[Path, Callable[[], list[Path]]]]) -> list[Path]:
+    """Run each writer (each writes atomically); a write that fails at the end (a disk that filled up
+    during the flight) is one ConfigError line naming it and what was written before it."""
+    written: list[Path] = []
+    for path, write in writers:
+        try:
+            written += write()
+        except OSError as exc:
+            error = write_failed(path, exc)
+            done = f"; written: {', '.join(str(p) for p in written)}" if written else ""
+            raise ConfigError(f"{error}{done}") from None
+    return written
+
+
+def list_written(paths: Sequence[Path]) -> None:
+    """What a command wrote, one file a line with its size, on stderr (stdout stays the result)."""
+    for path in paths:
+        path = Path(path)
+        if path.is_file():
+            size = path.stat().st_size
+            text = f"{size / 2**20:.1f} MB" if size >= 2**20 else f"{size / 2**10:.1f} kB"
+            print(f"quadctl: wrote {path} ({text})", file=sys.stderr)
+
+
 __all__ = ["check_output", "check_distinct", "exclusive_lock", "atomic_path", "write_bytes", "write_text", "write_failed", "written_path", "node_kind",
-           "output_mode", "MIN_FREE_BYTES"]  # fmt: skip
+           "output_mode", "MIN_FREE_BYTES", "write_outputs", "list_written"]  # fmt: skip

@@ -1,11 +1,35 @@
-"""What a flight and a comparison print: the metrics as a table or as strict JSON, Tables 2 and 3."""
+"""What a flight and a comparison print: the metrics as a table or as strict JSON, Tables 2 and 3.
+
+Strict JSON is JSON that every parser reads: NaN and infinities (a quantity not available) are
+written as null.
+"""
 
 from __future__ import annotations
 
+import json
 import math
 from typing import Any
 
-from quadctl.strict_json import strict
+
+def dumps_strict(obj: Any) -> str:
+    """JSON that every parser reads: NaN and infinities as null (``allow_nan=False`` proves none is left)."""
+    return json.dumps(strict(obj), allow_nan=False)
+
+
+def strict(obj: Any) -> Any:
+    """``obj`` as strict JSON: NaN and infinities (a quantity not available) become null."""
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    if isinstance(obj, dict):
+        return {k: strict(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [strict(v) for v in obj]
+    return obj
+
+
+def flight_text(result: Any, *, as_json: bool = False) -> str:
+    """What ``quadctl fly`` prints of one flight: its metrics table, or one strict JSON object."""
+    return dumps_strict(metrics_json(result)) if as_json else format_metrics_table(result)
 
 
 def metrics_json(result: Any) -> dict:
@@ -88,4 +112,4 @@ def format_comparison(results: dict) -> str:
     return text + ("\n\ndiverged: " + "; ".join(bad) if bad else "")
 
 
-__all__ = ["metrics_json", "format_metrics_table", "format_comparison"]
+__all__ = ["dumps_strict", "strict", "flight_text", "metrics_json", "format_metrics_table", "format_comparison"]

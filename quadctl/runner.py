@@ -14,7 +14,7 @@ import mujoco
 import numpy as np
 
 import quadctl
-from quadctl.controllers import Controller, make_controller, make_gains
+from quadctl.controllers import Controller, make_controller, vehicle_gains
 from quadctl.controllers.laws import flown_law
 from quadctl.bounds import MAX_FLIGHT_BYTES
 from quadctl.errors import ConfigError, require
@@ -31,7 +31,6 @@ from quadctl.scenarios import Scenario
 from quadctl.scenarios.scenario import flight_tables, tables_kept
 from quadctl import vehicle_scenarios as _vehicle_scenarios  # noqa: F401  (registers crazyflie-1, crazyflie-2, ...)
 from quadctl.stages.base import KINDS, FlightContext
-from quadctl.stages.bus import check_ports
 from quadctl.stages.sensors import SensorNoise
 from quadctl.state import Reference
 
@@ -100,22 +99,17 @@ class Flight:
         timing = spec.timing
         scen, physics_dt, control_dt, substeps = timing.scenario, timing.physics_dt, timing.control_dt, timing.substeps
         controller, plant, vehicle, start, seed = spec.controller, spec.plant, spec.vehicle, spec.start, spec.seed
-        gains, set_gains, sensor_noise, faults, stages = spec.gains, spec.set_gains, spec.sensor_noise, spec.faults, spec.stages
+        gains, set_gains = spec.gains, spec.set_gains
         disturbance_scale, disturbance_time_shift, start_offset = spec.disturbance_scale, spec.disturbance_time_shift, spec.start_offset
         inertia_variation, mass_variation, record_every = spec.inertia_variation, spec.mass_variation, spec.record_every
-        pipeline = [*scen.world, *((sensor_noise,) if sensor_noise.any else ()), *faults, *stages]
-        check_ports(pipeline)  # every stage's inputs produced upstream (an estimator after the sensors it fuses)
+        pipeline = spec.pipeline  # its ports checked by the spec
         start_numba()
         vehicle_name = vehicle
         nominal = nominal_params(vehicle_name)
         if isinstance(controller, Controller):
             ctrl, flown_gains = controller, getattr(controller, "gains", None)
         else:
-            if gains is None:  # the vehicle's shipped defaults (quadctl.vehicles), under any set_gains
-                from quadctl.vehicles import default_gain_overrides
-
-                set_gains = {**default_gain_overrides(vehicle_name, controller), **dict(set_gains or {})}
-            flown_gains = make_gains(controller, gains, **dict(set_gains or {}))
+            flown_gains = vehicle_gains(controller, vehicle_name, gains, set_gains)
             ctrl = make_controller(controller, params=nominal, dt=control_dt, gains=flown_gains)
         kept = kept_signals(ctrl.signal_spec, spec.record_signals)
         n = math.ceil(scen.duration / control_dt - 1e-9)  # samples on [0, T); 0.009 s does not divide 40 or 70 s

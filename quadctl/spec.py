@@ -218,12 +218,22 @@ class FlightSpec:
         elif self.gains is not None or self.set_gains:
             raise ConfigError("gains and set_gains apply to a controller flown by name; this one was built already")
         put("_timing", _timing(self))
+        from quadctl.stages.bus import check_ports
+
+        check_ports(self.pipeline)  # every stage's inputs produced upstream (an estimator after the sensors it fuses)
 
     # -- derived -------------------------------------------------------------------------------------
     @property
     def timing(self) -> FlightTiming:
         """The flight's scenario at the flown duration, its steps and least memory (checked at build)."""
         return self._timing  # type: ignore[attr-defined]
+
+    @property
+    def pipeline(self) -> tuple[Any, ...]:
+        """Every stage of the flight in the order it acts: the scenario's world, the sensor noise (when
+        it adds any), the faults, then the stages given."""
+        noise = (self.sensor_noise,) if self.sensor_noise.any else ()
+        return (*self.timing.scenario.world, *noise, *self.faults, *self.stages)
 
     @property
     def controller_name(self) -> str:

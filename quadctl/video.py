@@ -50,7 +50,6 @@ import numpy as np
 
 from quadctl.atomic import atomic_path
 from quadctl.errors import ConfigError, require
-from quadctl.frames import euler_to_quat
 from quadctl.params import VEHICLE_BODY
 from quadctl.result import FlightResult
 
@@ -510,6 +509,7 @@ def _frames(result: FlightResult, model: mujoco.MjModel, times: np.ndarray, *, c
     data = mujoco.MjData(model)
     joint = model.body(VEHICLE_BODY).jntadr[0]
     qadr = int(model.jnt_qposadr[joint])
+    quat = np.zeros(4)
     ref_rgba = np.array(REFERENCE_RGBA, dtype=np.float32)
     flown_rgba = np.array(FLOWN_RGBA, dtype=np.float32)
     target_rgba = np.array(TARGET_RGBA, dtype=np.float32)
@@ -525,7 +525,8 @@ def _frames(result: FlightResult, model: mujoco.MjModel, times: np.ndarray, *, c
         for t, j in zip(times, idx):
             s = result.states[j]
             data.qpos[qadr : qadr + 3] = s[0:3]
-            data.qpos[qadr + 3 : qadr + 7] = euler_to_quat(float(s[3]), float(s[4]), float(s[5]))
+            mujoco.mju_euler2Quat(quat, s[3:6], "XYZ")  # intrinsic X-Y-Z: R = Rz(psi) Ry(theta) Rx(phi), the state's Euler angles
+            data.qpos[qadr + 3 : qadr + 7] = quat
             data.qvel[:] = 0.0
             mujoco.mj_forward(model, data)
             renderer.cam = view.aim(pos[j], ref[j])

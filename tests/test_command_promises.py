@@ -636,7 +636,7 @@ def test_defect_15_api_wrong_shape_disturbances_are_config_errors():
 
 # --- the principles ------------------------------------------------------------------------------------------
 def test_every_json_output_is_strict():
-    from quadctl.strict_json import dumps_strict
+    from quadctl.report import dumps_strict
 
     assert dumps_strict({"a": math.nan, "b": [math.inf, 1.0], "c": np.float64("nan")}) == '{"a": null, "b": [null, 1.0], "c": null}'
 

@@ -104,6 +104,17 @@ def test_euler_round_trips(phi, theta, psi):
 
 
 @SETTINGS
+@given(PHI, THETA, PSI)
+def test_euler_to_quat_is_mujocos_intrinsic_xyz(phi, theta, psi):
+    """The video poses the vehicle with MuJoCo's own conversion: it must be the state's convention."""
+    import mujoco
+
+    q = np.zeros(4)
+    mujoco.mju_euler2Quat(q, np.array([phi, theta, psi]), "XYZ")
+    check("mju_euler2Quat XYZ vs euler_to_quat", np.abs(q - np.array(frames.euler_to_quat(phi, theta, psi))).max(), TOL)
+
+
+@SETTINGS
 @given(st.lists(st.floats(-1.0, 1.0), min_size=4, max_size=4).filter(lambda v: sum(x * x for x in v) > 1e-2))
 def test_quaternion_round_trip(v):
     q = np.array(v) / np.linalg.norm(v)

@@ -2,7 +2,7 @@
 
 A command is a thin layer: it declares its own options, builds the flight from the shared options
 (:mod:`quadctl.commands.options`, from :class:`quadctl.FlightSpec`'s fields), checks its outputs
-before any work (:mod:`quadctl.commands.outputs`) and calls the library. ``quadctl.cli`` only
+before any work (:func:`quadctl.atomic.check_output`) and calls the library. ``quadctl.cli`` only
 dispatches. A new command is a new module here, named in :data:`NAMES`.
 """
 

@@ -4,12 +4,13 @@ from __future__ import annotations
 
 import argparse
 
-from quadctl.commands.options import FLIGHT_FIELDS, add_flight_options, spec_from_args
+from quadctl.commands.options import FLIGHT_FIELDS, add_flight_options, controller_list, spec_from_args
 
 HELP = "fly every controller on one scenario; print Tables 2 and 3 in the paper's layout"
 EXAMPLES = """examples:
   quadctl compare --scenario 2
   quadctl compare --scenario 1 --plant analytic --json
+  quadctl compare --scenario 2 --controllers ndob-afntsm,pid --ensemble 16
 """
 
 
@@ -17,6 +18,7 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     p = sub.add_parser("compare", help=HELP, description=HELP + ".", epilog=EXAMPLES, formatter_class=argparse.RawDescriptionHelpFormatter)
     add_flight_options(p, [f for f in FLIGHT_FIELDS if f != "controller"], text=("flight", "stages"),
                        scenario_help="1, 2, a registered name, or a scenario .toml file (default: the vehicle's scenario 1)")  # fmt: skip
+    p.add_argument("--controllers", default="all", help="comma-separated registered names, or all (default: all, the paper's first)")
     p.add_argument("--json", action="store_true", help="print one JSON object keyed by controller name")
     p.add_argument("--processes", type=int, default=None, help="parallel flights, in [1, 64] (default: all cores)")
     p.add_argument("--ensemble", type=int, default=None, metavar="N", help="fly each controller from N starts 1 nm apart; medians with the range")
@@ -28,10 +30,9 @@ def run(args: argparse.Namespace) -> int:
     from quadctl.batch import iter_flights
     from quadctl.bounds import check_processes
     from quadctl.progress import progress_bar
-    from quadctl.reproduce import controllers_in_paper_order
 
     processes = check_processes(args.processes, "--processes")
-    names = controllers_in_paper_order()
+    names = controller_list(args.controllers)
     base = spec_from_args(args, "compare")  # every bound checked once, before any flight
     specs = [base.replace(controller=n) for n in names]
     if args.ensemble is not None:
@@ -52,7 +53,7 @@ def run(args: argparse.Namespace) -> int:
 
 def _print(results: dict, as_json: bool) -> None:
     from quadctl.report import format_comparison, metrics_json
-    from quadctl.strict_json import dumps_strict
+    from quadctl.report import dumps_strict
 
     print(dumps_strict({n: metrics_json(r) for n, r in results.items()}) if as_json else format_comparison(results), flush=True)
 
@@ -61,7 +62,7 @@ def _compare_ensembles(args: argparse.Namespace, names: list[str], specs: list, 
     """``compare --ensemble N``: every controller's flight from N starts 1 nm apart; one table of medians
     and ranges (or ``--json``, keyed by controller)."""
     from quadctl.progress import progress_bar
-    from quadctl.strict_json import dumps_strict
+    from quadctl.report import dumps_strict
     from quadctl.studies.ensemble import check_members, ensemble_table, fly_ensembles, spec_job
 
     members = check_members(args.ensemble, "--ensemble")

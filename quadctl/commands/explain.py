@@ -28,7 +28,7 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
 
 def run(args: argparse.Namespace) -> int:
     from quadctl.atomic import atomic_path, check_output
-    from quadctl.commands.outputs import list_written, write_outputs
+    from quadctl.atomic import list_written, write_outputs
     from quadctl.runner import Flight
 
     spec = spec_from_args(args, "explain")

@@ -4,11 +4,14 @@ from __future__ import annotations
 
 import argparse
 import sys
+from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
+from quadctl.atomic import check_output, list_written, write_outputs, write_text
 from quadctl.commands.options import add_flight_options, parse_size, spec_from_args
-from quadctl.commands.outputs import list_written, write_outputs
-from quadctl.errors import require
+from quadctl.errors import ConfigError, require
 
 HELP = "fly one controller through one scenario and print its metrics"
 EXAMPLES = """examples:
@@ -18,6 +21,7 @@ EXAMPLES = """examples:
   quadctl fly --scenario 2 --stage torque-limit:channel="u4",limit=0.05,start=20
   quadctl fly --scenario 2 --save f.npz --plot figures --rerun f.rrd --video f.mp4
   quadctl fly --flight my-flight.toml --seed 3
+  quadctl compare --controllers ndob-afntsm --ensemble 16   (one controller from 16 starts 1 nm apart)
 """
 
 
@@ -25,6 +29,12 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     p = sub.add_parser("fly", help=HELP, description=HELP + ".", epilog=EXAMPLES, formatter_class=argparse.RawDescriptionHelpFormatter)
     add_flight_options(p, text=("flight", "stages", "gains", "set_gains", "faults", "record_signals"),
                        scenario_help="1, 2, a registered name, or a scenario .toml file (default: the vehicle's scenario 1: 1, or crazyflie-1)")  # fmt: skip
+    add_flight_output_options(p)
+    return p
+
+
+def add_flight_output_options(p: argparse.ArgumentParser) -> None:
+    """The options of :class:`FlightOutputs` (``quadctl fly``'s files)."""
     out = p.add_argument_group("what to print and write (each output is checked before the flight and written whole)")
     out.add_argument("--json", action="store_true", help="print one JSON object instead of a table")
     out.add_argument("--save", type=Path, metavar="FILE.npz", help="write the FlightResult as .npz (quadctl.FlightResult.load reads it)")
@@ -38,107 +48,88 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     out.add_argument("--fps", type=int, default=30, help="video frames per second (default 30)")
     out.add_argument("--size", default="640x480", help="video WIDTHxHEIGHT (default 640x480)")
     out.add_argument("--no-progress", action="store_true", help="no progress bar on stderr while the video renders")
-    p.add_argument(
-        "--ensemble", type=int, default=None, metavar="N", help="fly N starts 1 nm apart and print medians with the range (the loop at 0.009 s is chaotic)"
-    )
-    return p
 
 
-def check_outputs(args: argparse.Namespace, spec) -> None:  # noqa: ANN001  (FlightSpec)
-    """Every output path of ``fly`` writable, with room for about what it will hold, before the flight."""
-    from quadctl.atomic import check_output
+@dataclass(frozen=True)
+class FlightOutputs:
+    """The files one flight writes, from the options of :func:`add_flight_output_options`."""
 
-    steps, duration = spec.timing.steps, spec.timing.scenario.duration
-    if args.rerun and not str(args.rerun).endswith(".rrd"):
-        from quadctl.errors import ConfigError
+    save: Path | None = None
+    save_flight: Path | None = None
+    plot: Path | None = None
+    figure_format: str = "png"
+    dpi: int | None = None
+    rerun: Path | None = None
+    video: Path | None = None
+    camera: str = "chase"
+    fps: int = 30
+    width: int = 640
+    height: int = 480
+    progress: bool = True
 
-        raise ConfigError(f"--rerun must name a .rrd file, got {str(args.rerun)!r}")
-    if args.save:
-        check_output(args.save, "--save", need_bytes=steps * 8 * (12 + 12 + 4 + 4 + 6 + 1 + 64))  # uncompressed arrays: an upper bound
-    if args.save_flight:
-        check_output(args.save_flight, "--save-flight", need_bytes=64 * 2**10)
-    if args.plot:
-        check_output(args.plot, "--plot", directory=True, need_bytes=8 * 2**20)
-    if args.rerun:
-        check_output(args.rerun, "--rerun", need_bytes=steps * 2048)  # ~2 kB a step (scenario 2: 15 MB for 7,778 steps)
-    if args.video:
-        from quadctl.video import VIDEO_SUFFIXES
+    @classmethod
+    def checked(cls, args: argparse.Namespace, spec: Any) -> FlightOutputs:
+        """The outputs ``args`` asks for, each option bounded and each path writable, with room for about
+        what it will hold, before ``spec`` (a FlightSpec) flies; the video's camera and OpenGL too."""
+        width, height = parse_size(args.size)
+        require(args.dpi is None or 10 <= args.dpi <= 1200, "--dpi", "an integer in [10, 1200]", args.dpi)
+        if args.rerun and not str(args.rerun).endswith(".rrd"):
+            raise ConfigError(f"--rerun must name a .rrd file, got {str(args.rerun)!r}")
+        outputs = cls(args.save, args.save_flight, args.plot, args.figure_format, args.dpi, args.rerun, args.video, args.camera, args.fps, width, height,
+                      not args.no_progress)  # fmt: skip
+        steps, duration = spec.timing.steps, spec.timing.scenario.duration
+        if outputs.video:
+            from quadctl.video import VIDEO_SUFFIXES, check_options
 
-        check_output(args.video, "--video", need_bytes=int(duration * args.fps) * 4096, suffixes=VIDEO_SUFFIXES)  # x.avi: before the flight
+            check_options(camera=outputs.camera, fps=outputs.fps, width=width, height=height, plant=spec.plant, vehicle=spec.vehicle)
+        if outputs.save:
+            check_output(outputs.save, "--save", need_bytes=steps * 8 * (12 + 12 + 4 + 4 + 6 + 1 + 64))  # uncompressed arrays: an upper bound
+        if outputs.save_flight:
+            check_output(outputs.save_flight, "--save-flight", need_bytes=64 * 2**10)
+        if outputs.plot:
+            check_output(outputs.plot, "--plot", directory=True, need_bytes=8 * 2**20)
+        if outputs.rerun:
+            check_output(outputs.rerun, "--rerun", need_bytes=steps * 2048)  # ~2 kB a step (scenario 2: 15 MB for 7,778 steps)
+        if outputs.video:
+            check_output(outputs.video, "--video", need_bytes=int(duration * outputs.fps) * 4096, suffixes=VIDEO_SUFFIXES)  # x.avi: before the flight
+            from quadctl.gl_check import check_offscreen_gl
+
+            check_offscreen_gl()
+        return outputs
+
+    def write(self, result: Any, spec: Any) -> list[Path]:
+        """Write every output of ``result`` (flown from ``spec``), each atomically; the paths written."""
+        writers: list[tuple[Path, Callable[[], list[Path]]]] = []
+        if self.save:
+            writers.append((self.save, lambda: [result.save(self.save)]))
+        if self.save_flight:
+            writers.append((self.save_flight, lambda: [write_text(self.save_flight, spec.to_toml())]))
+        if self.plot:
+            from quadctl.plots import write_figures
+
+            writers.append((self.plot, lambda: write_figures({result.controller: result}, self.plot, format=self.figure_format, dpi=self.dpi)))
+        if self.rerun:
+            from quadctl.recording import record_rerun
+
+            writers.append((self.rerun, lambda: [record_rerun(result, self.rerun)]))
+        if self.video:
+            from quadctl.video import render_video
+
+            video = dict(camera=self.camera, fps=self.fps, width=self.width, height=self.height, progress=self.progress)
+            writers.append((self.video, lambda: [render_video(result, self.video, **video)]))
+        return write_outputs(writers)
 
 
 def run(args: argparse.Namespace) -> int:
     from quadctl import interrupts
-    from quadctl.report import format_metrics_table, metrics_json
+    from quadctl.report import flight_text
     from quadctl.runner import fly
-    from quadctl.strict_json import dumps_strict
 
-    width, height = parse_size(args.size)  # every option checked before flying
-    require(args.dpi is None or 10 <= args.dpi <= 1200, "--dpi", "an integer in [10, 1200]", args.dpi)
-    spec = spec_from_args(args, "fly")
-    if args.ensemble is not None:
-        return _fly_ensemble(args, spec)
-    if args.video:  # camera, fps, size and OpenGL checked before flying, not after
-        from quadctl.video import check_options
-
-        check_options(camera=args.camera, fps=args.fps, width=width, height=height, plant=spec.plant, vehicle=spec.vehicle)
-    check_outputs(args, spec)
-    if args.video:
-        from quadctl.gl_check import check_offscreen_gl
-
-        check_offscreen_gl()
+    spec = spec_from_args(args, "fly")  # every flight option checked once, in the spec
+    outputs = FlightOutputs.checked(args, spec)  # every output option and path, before flying
     with interrupts.dying():  # one flight, nothing written yet: a signal ends it at once, even in compiled code
         result = fly(spec)
-    writers = []
-    if args.save:
-        writers.append((args.save, lambda: [result.save(args.save)]))
-    if args.save_flight:
-        from quadctl.atomic import atomic_path
-
-        def write_flight():  # noqa: ANN202
-            with atomic_path(args.save_flight) as tmp:
-                tmp.write_text(spec.to_toml())
-            return [args.save_flight]
-
-        writers.append((args.save_flight, write_flight))
-    if args.plot:
-        from quadctl.plots import write_figures
-
-        writers.append((args.plot, lambda: write_figures({result.controller: result}, args.plot, format=args.figure_format, dpi=args.dpi)))
-    if args.rerun:
-        from quadctl.recording import record_rerun
-
-        writers.append((args.rerun, lambda: [record_rerun(result, args.rerun)]))
-    if args.video:
-        from quadctl.video import render_video
-
-        writers.append(
-            (
-                args.video,
-                lambda: [render_video(result, args.video, camera=args.camera, fps=args.fps, width=width, height=height, progress=not args.no_progress)],
-            )
-        )
-    print(dumps_strict(metrics_json(result)) if args.json else format_metrics_table(result))
+    print(flight_text(result, as_json=args.json))
     sys.stdout.flush()  # the result is out before the files: a failed write loses no number
-    list_written(write_outputs(writers))
+    list_written(outputs.write(result, spec))
     return 0 if result.ok else 1
-
-
-def _fly_ensemble(args: argparse.Namespace, spec) -> int:  # noqa: ANN001  (FlightSpec)
-    """``fly --ensemble N``: the flight from N starts 1 nm apart; medians and ranges (or ``--json``).
-    Exit 1 when a member diverged. The outputs of one flight are refused: an ensemble is many flights."""
-    from quadctl.errors import ConfigError
-    from quadctl.strict_json import dumps_strict
-    from quadctl.studies.ensemble import check_members, ensemble_table, fly_ensembles, spec_job
-
-    members = check_members(args.ensemble, "--ensemble")
-    for flag, given in (("--save", args.save), ("--save-flight", args.save_flight), ("--plot", args.plot), ("--rerun", args.rerun), ("--video", args.video)):
-        if given is not None:
-            raise ConfigError(f"--ensemble flies {members} flights; {flag} takes one: drop one of them")
-    ens = fly_ensembles([spec_job(spec)], members)[0]
-    name = spec.controller_name
-    if args.json:
-        print(dumps_strict({"controller": name, "scenario": str(spec.scenario), "ensemble": ens.to_dict()}))
-    else:
-        print(ensemble_table({name: ens}, f"{name} on scenario {spec.scenario} ({spec.plant} plant), ensemble").text())
-    return 0 if ens.diverged == 0 else 1

@@ -41,7 +41,7 @@ def entries() -> dict:
 
 
 def run(args: argparse.Namespace) -> int:
-    from quadctl.strict_json import dumps_strict
+    from quadctl.report import dumps_strict
 
     found = entries()
     if args.json:

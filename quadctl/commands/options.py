@@ -16,7 +16,7 @@ from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
-from quadctl.errors import ConfigError
+from quadctl.errors import ConfigError, require
 
 #: Options of every flight field the spec declares on the command line, in help order.
 FLIGHT_FIELDS = ("controller", "scenario", "plant", "vehicle", "start", "seed", "inertia_variation", "mass_variation", "physics_dt", "control_dt", "duration",
@@ -122,6 +122,22 @@ def gain_settings(args: argparse.Namespace, controller: str) -> dict[str, Any]:
     return settings
 
 
+def controller_list(text: str, option: str = "--controllers") -> list[str]:
+    """``text``'s controllers: comma-separated registered names, or ``all`` (every controller that loads,
+    the paper's first, a plugin that fails to load left out with one warning). A name asked for must load."""
+    from quadctl.controllers import controller_names
+    from quadctl.reproduce import controllers_in_paper_order
+
+    if text.strip() == "all":
+        return controllers_in_paper_order()
+    names = [n.strip() for n in text.split(",")]
+    known = controller_names()
+    for name in names:
+        require(name in known, option, f"comma-separated names of {', '.join(known)}, or all", text)
+    require(len(set(names)) == len(names), option, "each controller once", text)
+    return names
+
+
 def parse_size(text: str, option: str = "--size") -> tuple[int, int]:
     """``WIDTHxHEIGHT`` as two integers (each bounded by the command that uses them)."""
     try:
@@ -131,4 +147,14 @@ def parse_size(text: str, option: str = "--size") -> tuple[int, int]:
     return w, h
 
 
-__all__ = ["FLIGHT_FIELDS", "TEXT_OPTIONS", "DEFAULT_SCENARIO", "add_flight_options", "spec_from_args", "given", "gain_settings", "parse_size"]
+__all__ = [
+    "FLIGHT_FIELDS",
+    "TEXT_OPTIONS",
+    "DEFAULT_SCENARIO",
+    "add_flight_options",
+    "spec_from_args",
+    "given",
+    "gain_settings",
+    "controller_list",
+    "parse_size",
+]

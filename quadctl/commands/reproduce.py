@@ -47,7 +47,7 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
 def run(args: argparse.Namespace) -> int:
     from quadctl.atomic import check_output
     from quadctl.bounds import check_processes
-    from quadctl.commands.outputs import list_written
+    from quadctl.atomic import list_written
     from quadctl.errors import require
     from quadctl.params import PAPER_VEHICLE
     from quadctl.reproduce import FULL_VIDEO_OPTIONS, QUICK_VIDEO_OPTIONS, write_reproduction

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import argparse
 
-from quadctl.commands.options import add_flight_options, parse_size, spec_from_args
+from quadctl.commands.options import add_flight_options, spec_from_args
+from quadctl.commands.options import parse_size
 
 HELP = "fly a controller live in dm_control's viewer (space: run/pause, backspace: reset)"
 EXAMPLES = """examples:

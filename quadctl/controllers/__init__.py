@@ -16,6 +16,8 @@ from quadctl.controllers.base import (
     make_controller,
     make_gains,
     register,
+    shipped_gain_overrides,
+    vehicle_gains,
 )
 from quadctl.controllers import ndob_afntsm, pid, ntsmc, tsmc, fgtsmc, cascade  # noqa: E402,F401  (register on import, in this order)
 
@@ -35,4 +37,6 @@ __all__ = [
     "make_controller",
     "make_gains",
     "register",
+    "shipped_gain_overrides",
+    "vehicle_gains",
 ]

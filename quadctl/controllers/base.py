@@ -16,7 +16,10 @@ or through the entry-point group ``quadctl.controllers`` of an installed package
 
 from __future__ import annotations
 
+import copy
 import dataclasses
+import functools
+import os
 from abc import ABC, abstractmethod
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -159,6 +162,33 @@ def make_gains(name: str, gains: Any = None, **overrides: Any) -> Any:
 
         overrides = {**law_settings(name, overrides.pop("law")), **overrides}
     return with_overrides(base, overrides, owner=f"controller {name!r}") if overrides else base
+
+
+def vehicle_gains(name: str, vehicle: str = "paper", gains: Any = None, set_gains: Any = None) -> Any:
+    """The gains controller ``name`` flies on ``vehicle``: ``gains`` if given, else the defaults under the
+    vehicle's shipped gains file (:mod:`quadctl.vehicles`); ``set_gains`` (dotted overrides) last."""
+    overrides = dict(set_gains or {})
+    if gains is None:
+        overrides = {**shipped_gain_overrides(vehicle, name), **overrides}
+    return make_gains(name, gains, **overrides)
+
+
+def shipped_gain_overrides(vehicle: str, name: str) -> dict[str, Any]:
+    """The dotted gain overrides of ``vehicle``'s shipped gains file for controller ``name`` ({} if none).
+    Read once per version of the file (every flight of the vehicle asks: parsing is ~1 ms)."""
+    from quadctl.vehicles import get_vehicle
+
+    path = get_vehicle(vehicle).gains_file(name)
+    if path is None:
+        return {}
+    return copy.deepcopy(_shipped_gains(str(path), os.stat(path).st_mtime_ns, name))
+
+
+@functools.lru_cache(maxsize=64)
+def _shipped_gains(path: str, mtime_ns: int, name: str) -> dict[str, Any]:
+    from quadctl.gains import load_gains_file
+
+    return load_gains_file(path, name, controller_entry(name).gains_type())
 
 
 def make_controller(name: str, *, params: VehicleParams, dt: float, gains: Any = None, **overrides: Any) -> Controller:

@@ -144,13 +144,12 @@ def flight_laws(results: Any) -> list[str]:
 def default_laws(controllers: Any, *, vehicle: str = "paper", set_gains: Any = None) -> list[str]:
     """One line per controller: the label of what it flies by name on ``vehicle`` (its gains file, then
     ``set_gains``), e.g. under a Monte Carlo summary."""
-    from quadctl.controllers.base import make_gains
-    from quadctl.vehicles import default_gain_overrides
+    from quadctl.controllers.base import vehicle_gains
 
     lines = []
     for c in controllers:
         try:
-            gains = make_gains(c, **{**default_gain_overrides(vehicle, c), **dict(set_gains or {})})
+            gains = vehicle_gains(c, vehicle, set_gains=set_gains)
         except ConfigError:
             gains = None
         lines.append(f"{c}: {LawLabel.from_dict(flown_law(c, gains)).text()}")

@@ -29,7 +29,7 @@ import mujoco
 import numpy as np
 
 import quadctl
-from quadctl.controllers import CompiledController, Controller, make_controller, make_gains
+from quadctl.controllers import CompiledController, Controller, make_controller, vehicle_gains
 from quadctl.errors import CommandError, ConfigError, require
 from quadctl.gains import gains_dict
 from quadctl.model import PAPER_TIMESTEP
@@ -151,11 +151,7 @@ def policy(
             raise ConfigError("gains and set_gains apply to a controller given by name; this one was built already")
         return ControllerPolicy(name, control_dt=control_dt, gains=getattr(name, "gains", None))
     nominal = params if params is not None else (getattr(env, "nominal", None) or nominal_params())
-    if gains is None:  # the vehicle's shipped defaults, as quadctl fly takes them (quadctl.vehicles)
-        from quadctl.vehicles import default_gain_overrides
-
-        set_gains = {**default_gain_overrides(nominal.name, name), **dict(set_gains or {})}
-    flown_gains = make_gains(name, gains, **dict(set_gains or {}))
+    flown_gains = vehicle_gains(name, nominal.name, gains, set_gains)  # the vehicle's shipped gains, as quadctl fly takes them
     ctrl = make_controller(name, params=nominal, dt=control_dt, gains=flown_gains)
     return ControllerPolicy(ctrl, control_dt=control_dt, gains=flown_gains)
 

@@ -241,7 +241,7 @@ def _fly_sample(opts: argparse.Namespace, controllers: str | list[str]) -> int:
     from quadctl import interrupts
     from quadctl.report import format_metrics_table, metrics_json
     from quadctl.runner import fly
-    from quadctl.strict_json import dumps_strict
+    from quadctl.report import dumps_strict
 
     names = [controllers] if isinstance(controllers, str) else controllers
     kwargs, sample = sample_flight(opts, {"scenario": opts.scenario, **_flight_options(opts)})

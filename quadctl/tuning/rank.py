@@ -169,9 +169,9 @@ def rank_vehicle(vehicle: str, studies: Path, pool, *, samples: int, out: Path) 
 
 
 def _vehicle_defaults(vehicle: str, controller: str) -> dict[str, Any]:
-    from quadctl.vehicles import default_gain_overrides
+    from quadctl.controllers import shipped_gain_overrides
 
-    return default_gain_overrides(vehicle, controller)
+    return shipped_gain_overrides(vehicle, controller)
 
 
 def ranking_markdown(vehicle: str, result: dict[str, dict[str, dict[str, Summary]]], samples: int, starts: tuple[str, ...] = ("origin",)) -> str:

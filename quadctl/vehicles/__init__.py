@@ -21,10 +21,7 @@ theirs with :func:`register_vehicle` or the entry-point group ``quadctl.vehicles
 
 from __future__ import annotations
 
-import copy
 import dataclasses
-import functools
-import os
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -105,23 +102,6 @@ def vehicle_names() -> list[str]:
     return VEHICLES.names()
 
 
-def default_gain_overrides(vehicle: str, controller: str) -> dict[str, Any]:
-    """The dotted gain overrides of ``vehicle``'s shipped gains file for ``controller`` ({} if none).
-    Read once per version of the file (every flight of the vehicle asks: parsing is ~1 ms)."""
-    path = get_vehicle(vehicle).gains_file(controller)
-    if path is None:
-        return {}
-    return copy.deepcopy(_gains_file(str(path), os.stat(path).st_mtime_ns, controller))
-
-
-@functools.lru_cache(maxsize=64)
-def _gains_file(path: str, mtime_ns: int, controller: str) -> dict[str, Any]:
-    from quadctl.controllers import controller_entry
-    from quadctl.gains import load_gains_file
-
-    return load_gains_file(path, controller, controller_entry(controller).gains_type())
-
-
 register_vehicle(Vehicle(PAPER_VEHICLE, "Wei & Jiang (2023): 1.5 kg, J = (0.0211, 0.0212, 0.0366) kg m^2, eq. (76) limits",
                          {"body": "quadrotor.xml", "rotors": "quadrotor_rotors.xml"}, ("1", "2"), GAINS_DIR / PAPER_VEHICLE, MotorModel()))  # fmt: skip
 #: The Crazyflie's rotor speed lag: tau = 0.072 s, the first-order motor time constant identified by Eschmann
@@ -131,4 +111,4 @@ register_vehicle(Vehicle("crazyflie", "Bitcraze Crazyflie 2.x: 27 g, J = (16.6, 
                          {"body": "crazyflie.xml", "rotors": "crazyflie_rotors.xml"}, ("crazyflie-1", "crazyflie-2"), GAINS_DIR / "crazyflie", CRAZYFLIE_MOTORS))  # fmt: skip
 
 
-__all__ = ["VEHICLES", "Vehicle", "register_vehicle", "get_vehicle", "vehicle_names", "default_gain_overrides"]
+__all__ = ["VEHICLES", "Vehicle", "register_vehicle", "get_vehicle", "vehicle_names"]

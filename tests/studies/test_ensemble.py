@@ -54,20 +54,25 @@ def test_fast_timing_plants_agree_flight_for_flight():
     assert np.isfinite(mujoco.median("iadu_u4"))
 
 
-def test_fly_and_compare_take_an_ensemble(capsys, tmp_path):
+def test_compare_flies_chosen_controllers_as_ensembles(capsys):
     import json
 
     from quadctl.cli import main
 
-    assert main(["fly", "--ensemble", "3", "--duration", "3", "--plant", "analytic", "--json"]) == 0
+    assert main(["compare", "--controllers", "ndob-afntsm", "--ensemble", "3", "--duration", "3", "--plant", "analytic", "--json", "--no-progress"]) == 0
     out = json.loads(capsys.readouterr().out)
-    ens = out["ensemble"]
+    assert list(out) == ["ndob-afntsm"]
+    ens = out["ndob-afntsm"]
     assert ens["members"] == 3 and len(ens["metrics"]["esi_x"]["values"]) == 3 and ens["law"]["eq15"] == "continuous"
     assert ens["metrics"]["esi_x"]["min"] <= ens["metrics"]["esi_x"]["median"] <= ens["metrics"]["esi_x"]["max"]
-    assert main(["fly", "--ensemble", "2", "--duration", "3", "--save", str(tmp_path / "f.npz")]) == 2
-    assert "--save takes one" in capsys.readouterr().err and not (tmp_path / "f.npz").exists()
-    assert main(["fly", "--ensemble", "0", "--duration", "3"]) == 2
+    assert main(["compare", "--ensemble", "0", "--duration", "3"]) == 2
     assert "--ensemble must be an integer in [1, 1000]" in capsys.readouterr().err
+    assert main(["compare", "--controllers", "pid,nosuch", "--duration", "3"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "--controllers must be comma-separated names of" in err and "'pid,nosuch'" in err
+    with pytest.raises(SystemExit) as exited:  # fly flies one flight: argparse refuses the option
+        main(["fly", "--ensemble", "2", "--duration", "3"])
+    assert exited.value.code == 2 and "unrecognized arguments: --ensemble 2" in capsys.readouterr().err
     assert main(["compare", "--ensemble", "2", "--duration", "3", "--plant", "analytic", "--no-progress"]) == 0
     text = capsys.readouterr().out
     assert "median over 2 starts" in text and "TSMC: tsmc, shipped law, Man & Yu 1994" in text

@@ -321,7 +321,8 @@ def test_the_recorded_grid_study_is_the_rule_of_the_script():
 
 @pytest.mark.parametrize("name", GRID_BASELINES)
 def test_paper_gains_file_is_the_grid_studys_recorded_winner_and_the_dataclass_defaults(name):
-    from quadctl.vehicles import default_gain_overrides, get_vehicle
+    from quadctl.controllers import shipped_gain_overrides
+    from quadctl.vehicles import get_vehicle
 
     tb, recorded = _grid()
     entry = recorded["baselines"][name]
@@ -332,7 +333,7 @@ def test_paper_gains_file_is_the_grid_studys_recorded_winner_and_the_dataclass_d
     path = get_vehicle("paper").gains_file(name)
     assert path == ROOT / "quadctl" / "vehicles" / "gains" / "paper" / f"{name}.toml"
     assert path.read_text() == tb.gains_file_text(name, entry)  # the file is the recorded study output
-    loaded = default_gain_overrides("paper", name)  # what fly() applies for the paper vehicle
+    loaded = shipped_gain_overrides("paper", name)  # what fly() applies for the paper vehicle
     assert sorted(loaded) == sorted(entry["overrides"])
     defaults = make_gains(name)
     for field, value in loaded.items():  # the dataclass defaults are the file's values, exactly
@@ -341,9 +342,10 @@ def test_paper_gains_file_is_the_grid_studys_recorded_winner_and_the_dataclass_d
 
 
 def test_ndob_afntsm_has_no_paper_gains_file_it_flies_the_papers_gains():
-    from quadctl.vehicles import default_gain_overrides, get_vehicle
+    from quadctl.controllers import shipped_gain_overrides
+    from quadctl.vehicles import get_vehicle
 
-    assert get_vehicle("paper").gains_file("ndob-afntsm") is None and default_gain_overrides("paper", "ndob-afntsm") == {}
+    assert get_vehicle("paper").gains_file("ndob-afntsm") is None and shipped_gain_overrides("paper", "ndob-afntsm") == {}
 
 
 @pytest.mark.flight  # the tier rule cannot see it (docs/testing.md)

@@ -85,14 +85,15 @@ def test_vehicle_selection_reaches_the_flight_and_refuses_what_it_cannot_fly():
 def test_a_vehicles_shipped_gains_are_the_defaults_fly_flies():
     from quadctl.controllers import BUILTIN_CONTROLLERS, make_gains
     from quadctl.gains import gains_dict
-    from quadctl.vehicles import default_gain_overrides, get_vehicle
+    from quadctl.controllers import shipped_gain_overrides
+    from quadctl.vehicles import get_vehicle
 
     for c in BUILTIN_CONTROLLERS:
         assert get_vehicle("crazyflie").gains_file(c) is not None, c
-        overrides = default_gain_overrides("crazyflie", c)
+        overrides = shipped_gain_overrides("crazyflie", c)
         r = fly(c, "crazyflie-1", vehicle="crazyflie", duration=2.5)
         assert r.info["gains"] == gains_dict(make_gains(c, **overrides))
-        paper = default_gain_overrides("paper", c)  # the paper vehicle: the grid study's files, equal to the dataclass defaults
+        paper = shipped_gain_overrides("paper", c)  # the paper vehicle: the grid study's files, equal to the dataclass defaults
         assert bool(paper) == (c != "ndob-afntsm") and make_gains(c, **paper) == make_gains(c)  # NDOB-AFNTSM: the paper's gains, no file
     r = fly("pid", "crazyflie-1", vehicle="crazyflie", duration=2.5, set_gains={"kp_position": [1.0, 1.0, 1.0]})
     assert r.info["gains"]["kp_position"] == [1.0, 1.0, 1.0]  # --set still wins over the vehicle's file
