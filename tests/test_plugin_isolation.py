@@ -52,13 +52,13 @@ def test_list_survives_a_plugin_calling_sys_exit_at_import(plugins, capsys):
 
 
 def test_a_broken_controller_plugin_is_left_out_of_compare_and_montecarlo_all_with_one_warning(plugins, caplog):
-    from quadctl.montecarlo.cli import _controllers
+    from quadctl.commands.options import controller_list
     from quadctl.reproduce import controllers_in_paper_order
 
     plugins(CONTROLLERS, "broken", "raise ImportError('needs torch')\n", "Broken")
     with caplog.at_level(logging.WARNING, logger="quadctl"):
         assert set(BUILTIN_CONTROLLERS) <= set(controllers_in_paper_order()) and "broken" not in controllers_in_paper_order()
-        assert "broken" not in _controllers("all") and set(BUILTIN_CONTROLLERS) <= set(_controllers("all"))
+        assert "broken" not in controller_list("all") and set(BUILTIN_CONTROLLERS) <= set(controller_list("all"))
     warnings = [r.getMessage() for r in caplog.records if "broken" in r.getMessage()]
     assert len(warnings) == 1 and "failed to load and is left out: ImportError: needs torch" in warnings[0]
 

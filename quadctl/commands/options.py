@@ -122,18 +122,25 @@ def gain_settings(args: argparse.Namespace, controller: str) -> dict[str, Any]:
     return settings
 
 
+def add_executor_options(parser: argparse.ArgumentParser) -> None:
+    """``--scheduler`` and ``--workers``: where a command's many flights fly (:mod:`quadctl.executor`)."""
+    parser.add_argument("--scheduler", default="threads", metavar="ADDRESS",
+                        help='"threads" (threads of this process, the compiled flights flying at once; the default), "processes" (worker processes), '
+                             '"local" (a local dask cluster of worker processes: the cluster extra), "serial", or a running cluster tcp://host:8786')  # fmt: skip
+    parser.add_argument("--workers", type=int, default=None, help="threads or worker processes (default: every usable core)")
+
+
 def controller_list(text: str, option: str = "--controllers") -> list[str]:
     """``text``'s controllers: comma-separated registered names, or ``all`` (every controller that loads,
     the paper's first, a plugin that fails to load left out with one warning). A name asked for must load."""
-    from quadctl.controllers import controller_names
+    from quadctl.controllers import CONTROLLERS
     from quadctl.reproduce import controllers_in_paper_order
 
     if text.strip() == "all":
         return controllers_in_paper_order()
     names = [n.strip() for n in text.split(",")]
-    known = controller_names()
     for name in names:
-        require(name in known, option, f"comma-separated names of {', '.join(known)}, or all", text)
+        CONTROLLERS.get(name)  # an unknown name: one line naming the registered ones; a plugin that fails: its error
     require(len(set(names)) == len(names), option, "each controller once", text)
     return names
 

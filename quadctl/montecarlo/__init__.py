@@ -28,13 +28,13 @@ _EXPORTS = {
     "sweep": ("SweepInterrupted", "run_montecarlo"),
     "throughput": ("measure_sweep_throughput",),
     "stats": ("SUMMARY_COLUMNS", "plot_montecarlo", "summarize", "summary_markdown"),
-    "cli": ("add_arguments", "montecarlo_main", "parse_range", "parse_sensor_noise", "perturbations_from_args"),
+    "options": ("parse_range", "parse_sensor_noise", "perturbations_from_args"),
 }
 _WHERE = {name: module for module, names in _EXPORTS.items() for name in names}
 __all__ = sorted(_WHERE)
 
 if TYPE_CHECKING:
-    from quadctl.montecarlo.cli import add_arguments, montecarlo_main, parse_range, parse_sensor_noise, perturbations_from_args
+    from quadctl.montecarlo.options import parse_range, parse_sensor_noise, perturbations_from_args
     from quadctl.montecarlo.sampling import Perturbations, draw_sample, fly_sample, sample_fly_arguments
     from quadctl.montecarlo.stats import SUMMARY_COLUMNS, plot_montecarlo, summarize, summary_markdown
     from quadctl.montecarlo.sweep import SweepInterrupted, run_montecarlo

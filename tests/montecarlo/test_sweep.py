@@ -352,7 +352,9 @@ def test_option_parsing():
     assert mc.parse_range("0:2pi") == (0.0, 2.0 * math.pi) and mc.parse_range("1.5") == (1.5, 1.5)
     assert mc.parse_sensor_noise("0.01,0,0,0.002") == SensorNoise(0.01, 0.0, 0.0, 0.002)
     assert mc.parse_sensor_noise("rate=0.002") == SensorNoise(rate=0.002)
-    args = mc.add_arguments(__import__("argparse").ArgumentParser()).parse_args(MIXED_FLAGS)
+    from quadctl.commands.montecarlo import add_arguments
+
+    args = add_arguments(__import__("argparse").ArgumentParser()).parse_args(MIXED_FLAGS)
     assert mc.perturbations_from_args(args) == MIXED
 
 

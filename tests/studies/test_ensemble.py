@@ -69,7 +69,7 @@ def test_compare_flies_chosen_controllers_as_ensembles(capsys):
     assert "--ensemble must be an integer in [1, 1000]" in capsys.readouterr().err
     assert main(["compare", "--controllers", "pid,nosuch", "--duration", "3"]) == 2
     err = capsys.readouterr().err
-    assert err.count("\n") == 1 and "--controllers must be comma-separated names of" in err and "'pid,nosuch'" in err
+    assert err.count("\n") == 1 and "unknown controller 'nosuch'; valid:" in err
     with pytest.raises(SystemExit) as exited:  # fly flies one flight: argparse refuses the option
         main(["fly", "--ensemble", "2", "--duration", "3"])
     assert exited.value.code == 2 and "unrecognized arguments: --ensemble 2" in capsys.readouterr().err
