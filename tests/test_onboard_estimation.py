@@ -146,7 +146,7 @@ def test_slower_sensors_latency_and_dropouts_still_estimate():
     (["ekf"], "needs the imu and mocap"),
     (["imu", "ekf"], "needs the mocap"),
     (["ekf", "imu", "mocap"], "needs the imu and mocap"),
-    (["imu:rate=100.0", "mocap", "ekf"], "imu.rate must be 1 / (n x control_dt)"),
+    (["imu:rate=100.0", "mocap", "ekf"], "imu.rate must be 1 / (n x physics_dt)"),
     (["imu", "mocap:rate=100.0", "ekf"], "mocap.rate must be 1 / (n x control_dt)"),
     (["imu", "mocap:latency=0.005", "ekf"], "mocap.latency must be a whole number of control steps"),
 ])  # fmt: skip

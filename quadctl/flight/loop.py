@@ -140,6 +140,22 @@ def _stage_part(stage: Stage, why: list[str]) -> Any:
     return stage.apply
 
 
+def _sampler_parts(sensors: Sequence[tuple[Stage, Any, Any]], why: list[str]) -> tuple[tuple[int, ...], tuple[Any, ...]]:
+    """(indices, sample functions) of the sensor stages that sample after every physics step: the
+    sample kernel where the stage declares one and is compiled, else its ``sample`` method (in Python)."""
+    indices, fns = [], []
+    for i, (stage, _, _) in enumerate(sensors):
+        if not stage.samples_physics_steps():
+            continue
+        indices.append(i)
+        if type(stage).python_only is None and type(stage).sample_kernel is not None:
+            fns.append(type(stage).sample_kernel)
+        else:
+            why.append(f"sensor stage: {type(stage).python_only or f'{type(stage).__name__} samples the physics steps in Python (no sample_kernel)'}")
+            fns.append(stage.sample)
+    return tuple(indices), tuple(fns)
+
+
 def run_pipeline(
     *,
     plant: Plant,
@@ -172,8 +188,10 @@ def run_pipeline(
     sensor_fns = tuple(_stage_part(s, why) for s, _, _ in sensors)
     actuator_fns = tuple(_stage_part(a, why) for a, _, _ in actuators)
     event_fns = tuple(_stage_part(e, why) for e, _, _ in events)
-    shape = StepShape(len(sensors), len(actuators), len(arrays), ctrl_compiled, len(events), metrics_tap is not None)
-    parts = StepParts(shape, measure, actuate, disturb, applied, ctrl_fn, signals_fn, sensor_fns, actuator_fns, physics if not why else None, event_fns)
+    samplers, sampler_fns = _sampler_parts(sensors, why)
+    shape = StepShape(len(sensors), len(actuators), len(arrays), ctrl_compiled, len(events), metrics_tap is not None, samplers)
+    parts = StepParts(shape, measure, actuate, disturb, applied, ctrl_fn, signals_fn, sensor_fns, actuator_fns, physics if not why else None, event_fns,
+                      sampler_fns)  # fmt: skip
 
     signals_at = record_width(bool(sensors), 0)
     width = record_width(bool(sensors), len(kept))
@@ -291,7 +309,7 @@ def explain_parts(*, plant: Plant, controller: Controller, sensors: Sequence[tup
             why = []
             _stage_part(stage, why)
             add(f"{kind} stage", stage.describe(), why)
-    shape = StepShape(len(sensors), len(actuators), len(arrays), ctrl_compiled, len(events))
+    shape = StepShape(len(sensors), len(actuators), len(arrays), ctrl_compiled, len(events), samplers=_sampler_parts(sensors, why_all)[0])
     compiled, whole = not why_all, not why_all and physics is not None
     source = step_source(shape) + ("\n\n" + loop_source(shape, inline_step=True) if whole else "")
     return Explanation(tuple(rows), compiled, whole, source)

@@ -45,6 +45,7 @@ class StepShape:
     compiled_controller: bool
     events: int = 0  # environment stages that act in the step (pushes by event): they add to the row dz
     metrics: bool = False  # the record keeps fewer steps: the loop accumulates the metrics from every step (quadctl.flight.tap)
+    samplers: tuple[int, ...] = ()  # the sensor stages (by index) that sample after every physics step (an IMU at its own rate)
 
 
 def _stage_args(shape: StepShape) -> list[str]:
@@ -128,12 +129,19 @@ def _step_args(shape: StepShape) -> list[str]:
     return ["k", "row", "refs", "dist", "limits", *pa, "cm", "cp", "signal_index", "x", "ua", "uc", "dz", *_stage_args(shape), *metrics]
 
 
+def _sample_lines(shape: StepShape, physics_step: str, indent: str) -> list[str]:
+    """After physics step ``physics_step``: each sampling sensor stage reads the plant's sensors."""
+    return [f"{indent}sample{i}(sm{s}, sp{s}, {physics_step})" for i, s in enumerate(shape.samplers)]
+
+
 def loop_source(shape: StepShape, *, decorate: str = "", inline_step: bool = False) -> str:
     """The source of ``flight_loop``: every control step (``control_step``) on its record row (the
     next row of ``record`` when k is a multiple of ``every``, else ``scratch``), then the physics
     step(s), each held step with its own disturbance row, then the command they applied into the row;
     returns (control steps flown, 0 or the stopping code). Every :data:`STOP_EVERY` steps it looks at
-    ``stop[0]``: set (by another thread), the flight ends with :data:`STOPPED`.
+    ``stop[0]``: set (by another thread), the flight ends with :data:`STOPPED`. After every physics
+    step j the sampling sensor stages (``shape.samplers``) take their sample: a sensor faster than the
+    control step reads the plant at the physics steps between two control steps, in the same loop.
 
     ``inline_step`` (the compiled loop): the step's statements written into the loop's body instead of
     a call of ``control_step``: the same statements on the same numbers, so the same bits, but numba no
@@ -167,12 +175,14 @@ def loop_source(shape: StepShape, *, decorate: str = "", inline_step: bool = Fal
         "        code = physics(pa, physics_arg)",
         "        if code != 0:",
         f"            return k, {PHYSICS_FAILED} + code",
+        *_sample_lines(shape, "k * substeps", "        "),
         "        for j in range(k * substeps + 1, (k + 1) * substeps):  # empty unless control_dt > physics_dt",
         *([f"            s = row[{STATE_AT}:{STATE_AT + 12}]", f"            t = k * limits[{LIMITS.control_dt}]"] if shape.events else []),
         *_disturb_lines(shape, "dist[j]", "            "),
         "            code = physics(pa, physics_arg)",
         "            if code != 0:",
         f"                return k, {PHYSICS_FAILED} + code",
+        *_sample_lines(shape, "j", "            "),
         f"        applied(pa, row[{APPLIED_AT}:{APPLIED_AT + 4}])  # what the physics step(s) applied",
         *(["        accumulate_metrics(k, row, refs, acc, tap)  # every step's share of the metrics, kept or not"] if shape.metrics else []),
         "    return n, 0",
@@ -196,6 +206,7 @@ class StepParts:
     actuators: tuple[Any, ...]
     physics: Any  # the plant's physics kernel, or its step() as Python (then the loop runs as Python)
     events: tuple[Any, ...] = ()
+    samplers: tuple[Any, ...] = ()  # the sample kernels (or methods) of shape.samplers' stages
 
     def namespace(self) -> dict[str, Any]:
         ns: dict[str, Any] = {name: getattr(self, name) for name in (*_PLANT_PARTS, "physics")}
@@ -205,6 +216,7 @@ class StepParts:
         ns.update({f"sensor{i}": f for i, f in enumerate(self.sensors)})
         ns.update({f"actuator{i}": f for i, f in enumerate(self.actuators)})
         ns.update({f"event{i}": f for i, f in enumerate(self.events)})
+        ns.update({f"sample{i}": f for i, f in enumerate(self.samplers)})
         ns.update(_SUPPORT)
         if self.shape.metrics:
             from quadctl.flight.tap import accumulate_metrics
@@ -237,7 +249,15 @@ def compiled_step(parts: StepParts) -> tuple[Any, Any | None, bool]:
     process; from the disk cache when every kernel is importable by name). flight_loop is None when
     the plant has no physics kernel: then the loop runs as Python around the compiled step. ``new``:
     numba will compile them now (nothing on disk yet), not just load them."""
-    key = (parts.shape, *(getattr(parts, n) for n in (*_PLANT_PARTS, "physics")), parts.controller, parts.sensors, parts.actuators, parts.events)
+    key = (
+        parts.shape,
+        *(getattr(parts, n) for n in (*_PLANT_PARTS, "physics")),
+        parts.controller,
+        parts.sensors,
+        parts.actuators,
+        parts.events,
+        parts.samplers,
+    )
     built = _COMPILED.get(key)
     if built is not None:
         return (*built, False)

@@ -14,6 +14,11 @@ sensor stage, the command (U1..U4) for an actuator stage. It is written either w
 * in Python: override :meth:`Stage.apply` (and leave ``kernel`` unset). Overriding ``apply`` of a
   compiled stage makes it a Python stage (:mod:`quadctl.kernels`): nothing is ever bypassed.
 
+A sensor stage that samples faster than the control step (the ``imu`` at its own rate) also declares
+``sample_kernel(mem, par, j)`` (or overrides :meth:`Stage.sample`) and says so through
+:meth:`Stage.samples_physics_steps`: the flight loop calls it after every physics step ``j`` (0, 1, ...
+over the flight), inside the same compiled loop, so it can read the plant's sensors at each one.
+
 Stages are dataclasses whose fields are their parameters, checked in ``__post_init__``; the same
 instance may fly many flights (``prepare`` runs before each). Register one by name with
 :func:`register_stage` or the entry-point group ``quadctl.stages``, and the CLI flies it with
@@ -57,8 +62,9 @@ class Stage(DeclaresKernels):
 
     kind: ClassVar[str]  # "sensor" or "actuator"
     kernel: ClassVar[Any] = None
-    kernel_attributes = ("kernel",)
-    kernel_implements = ("apply",)
+    sample_kernel: ClassVar[Any] = None
+    kernel_attributes = ("kernel", "sample_kernel")
+    kernel_implements = ("apply", "sample")
 
     def prepare(self, flight: FlightContext) -> tuple[Any, Any]:
         """This flight's (mem, par): its state and constants (default: both empty). Runs before every flight."""
@@ -67,6 +73,14 @@ class Stage(DeclaresKernels):
     def apply(self, mem: Any, par: Any, k: int, t: float, x: np.ndarray) -> None:
         """Change ``x`` in place at control step ``k`` (time ``t``)."""
         type(self).kernel(mem, par, k, t, x)
+
+    def samples_physics_steps(self) -> bool:
+        """Whether the flight loop calls :meth:`sample` after every physics step (default: no)."""
+        return False
+
+    def sample(self, mem: Any, par: Any, j: int) -> None:
+        """After physics step ``j``: take what the plant's sensors read now (module doc)."""
+        type(self).sample_kernel(mem, par, j)
 
     def describe(self) -> str:
         """One line for the flight's record: the class and its parameters."""

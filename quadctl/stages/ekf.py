@@ -17,7 +17,10 @@ latency, the usual stored-state approximation otherwise).
 Timing (quadctl.plant.sensors): at control step k the read-out describes t_k - h (h the physics step).
 The filter propagates its estimate from t_{k-1} to t_k - h, applies the frame, propagates h more, and
 hands the controller the estimate at t_k: position, ZYX Euler angles, velocity and the Euler rates of
-the bias-corrected gyro. It starts from the first frame (the vehicle at rest on the pad).
+the bias-corrected gyro. It starts from the first frame (the vehicle at rest on the pad). With an IMU
+at a rate of its own (samples on the physics steps, :mod:`quadctl.stages.onboard`) the first leg runs
+through every sample of the last control step instead: from t_{k-1} to each sample's time t_j, where
+that sample takes over, then on to t_k - h.
 
 Each step it keeps its estimate and the Cholesky factor of P on (p, v, theta); after the flight they
 are scored against the true state of the record, the normalised estimation error squared
@@ -38,14 +41,15 @@ from quadctl.errors import require
 from quadctl.layout import index_layout
 from quadctl.njit import njit
 from quadctl.stages.base import FlightContext, SensorStage
-from quadctl.stages.bus import BUS, check_density, flight_bus
+from quadctl.stages.bus import BUS, check_density, flight_bus, imu_samples
 
 #: The nominal state and the held IMU sample (mem[0]).
 NOMINAL = index_layout("EkfNominal", ("x", "y", "z", "vx", "vy", "vz", "qw", "qx", "qy", "qz", "bgx", "bgy", "bgz", "bax", "bay", "baz",
                                       "fx", "fy", "fz", "wx", "wy", "wz", "started"))  # fmt: skip
 #: The filter's constants (par).
 EKF = index_layout("EkfConstants", ("control_dt", "physics_dt", "gravity", "q_accel", "q_gyro", "q_gyro_walk", "q_accel_walk",
-                                    "r_position", "r_attitude", "latency", "p0_position", "p0_velocity", "p0_attitude", "p0_gyro_bias", "p0_accel_bias"))  # fmt: skip
+                                    "r_position", "r_attitude", "latency", "p0_position", "p0_velocity", "p0_attitude", "p0_gyro_bias", "p0_accel_bias",
+                                    "imu_physics_every", "substeps"))  # fmt: skip
 NEES_DOF = 9
 #: Kept per control step: the estimate (p, v, q) and the packed Cholesky factor of P[:9, :9].
 HISTORY = 10 + NEES_DOF * (NEES_DOF + 1) // 2
@@ -254,12 +258,30 @@ def _keep(nom, P, work, row):
 
 
 @njit(cache=True)
+def _propagate_samples(nom, P, work, par, samples, count, k):
+    """From t_{k-1} through the ``count`` IMU samples of the last control step's physics steps, each
+    held from its own physics step on (the estimate at t_j uses the samples taken at t_j and before),
+    to the time of the mocap frame, t_k - h."""
+    N = NOMINAL
+    h, substeps = par[EKF.physics_dt], int(par[EKF.substeps])
+    now = (k - 1) * substeps
+    for n in range(count):
+        j = int(samples[n, 0])
+        _propagate(nom, P, work, par, (j - now) * h)
+        now = j
+        for i in range(6):
+            nom[N.fx + i] = samples[n, 1 + i]
+    _propagate(nom, P, work, par, (k * substeps - 1 - now) * h)
+
+
+@njit(cache=True)
 def _ekf(mem, par, k, t, x):
-    """mem = (nominal, P, work, ring of past (p, q), dx, history per step, bus); module doc."""
-    nom, P, work, ring, dx, history, bus = mem[0], mem[1], mem[2], mem[3], mem[4], mem[5], mem[6]
+    """mem = (nominal, P, work, ring of past (p, q), dx, history per step, bus, IMU samples); module doc."""
+    nom, P, work, ring, dx, history, bus, samples = mem[0], mem[1], mem[2], mem[3], mem[4], mem[5], mem[6], mem[7]
     N = NOMINAL
     slots = ring.shape[0]
-    if bus[BUS.imu_fresh] != 0.0:
+    per_sample = par[EKF.imu_physics_every] != 0.0  # an IMU on the physics steps: propagate on every sample
+    if bus[BUS.imu_fresh] != 0.0 and not per_sample:
         for i in range(6):
             nom[N.fx + i] = bus[BUS.imu_fx + i]
     if nom[N.started] == 0.0:  # the first frame, on the pad, at rest
@@ -275,7 +297,10 @@ def _ekf(mem, par, k, t, x):
             P[12 + i, 12 + i] = par[EKF.p0_accel_bias]
     else:
         h = par[EKF.physics_dt]
-        _propagate(nom, P, work, par, par[EKF.control_dt] - h)
+        if per_sample:
+            _propagate_samples(nom, P, work, par, samples, int(bus[BUS.imu_samples]), k)
+        else:
+            _propagate(nom, P, work, par, par[EKF.control_dt] - h)
         slot = k % slots
         for i in range(3):
             ring[slot, i] = nom[N.x + i]
@@ -311,23 +336,26 @@ class Ekf(SensorStage):
             if getattr(self, name) is not None:
                 check_density(f"ekf.{name}", getattr(self, name))
 
-    def model_noise(self, nominal: Any, control_dt: float) -> tuple[float, float]:
-        """(model_accel, model_gyro): as given, or scaled to the nominal vehicle's authority over one
-        control step (what the held IMU sample misses grows with how fast the force and the rate can
-        change: the thrust over the mass, the torque limits over the inertia)."""
+    def model_noise(self, nominal: Any, held: float) -> tuple[float, float]:
+        """(model_accel, model_gyro): as given, or scaled to the nominal vehicle's authority over the
+        ``held`` s an IMU sample is held (a control step, or the IMU's own period): what the held sample
+        misses grows with how fast the force and the rate can change, the thrust over the mass and the
+        torque limits over the inertia."""
         accel, gyro = self.model_accel, self.model_gyro
         if accel is None:
-            accel = MODEL_ACCEL_FACTOR * nominal.limits.thrust_max / nominal.mass * math.sqrt(control_dt)
+            accel = MODEL_ACCEL_FACTOR * nominal.limits.thrust_max / nominal.mass * math.sqrt(held)
         if gyro is None:
             alpha = math.hypot(*(t / j for t, j in zip(nominal.limits.torque_max, nominal.inertia)))
-            gyro = MODEL_GYRO_FACTOR * alpha * control_dt**1.5
+            gyro = MODEL_GYRO_FACTOR * alpha * held**1.5
         return float(accel), float(gyro)
 
     def prepare(self, flight: FlightContext) -> tuple[tuple[np.ndarray, ...], np.ndarray]:
         bus = flight_bus(flight.plant)
         require(bus[BUS.imu_present] == 1.0 and bus[BUS.mocap_present] == 1.0, "ekf", "after an imu and a mocap stage", "without them")
         b = BUS
-        model_accel, model_gyro = self.model_noise(flight.nominal, flight.control_dt)
+        physics_every = int(bus[b.imu_physics_every])
+        held = physics_every * flight.physics_dt if physics_every else flight.control_dt  # the longest an IMU sample is held
+        model_accel, model_gyro = self.model_noise(flight.nominal, held)
         values = {
             "control_dt": flight.control_dt, "physics_dt": flight.physics_dt, "gravity": flight.vehicle.gravity,
             "q_accel": bus[b.imu_accel_density] ** 2 + model_accel**2, "q_gyro": bus[b.imu_gyro_density] ** 2 + model_gyro**2,
@@ -337,6 +365,7 @@ class Ekf(SensorStage):
             "p0_position": max(bus[b.mocap_position_sigma] ** 2, _P0_FLOOR), "p0_velocity": max(self.initial_velocity**2, _P0_FLOOR),
             "p0_attitude": max(bus[b.mocap_attitude_sigma] ** 2, _P0_FLOOR),
             "p0_gyro_bias": max(bus[b.imu_gyro_bias] ** 2, _P0_FLOOR), "p0_accel_bias": max(bus[b.imu_accel_bias] ** 2, _P0_FLOOR),
+            "imu_physics_every": physics_every, "substeps": round(flight.control_dt / flight.physics_dt),
         }  # fmt: skip
         par = np.array([float(values[name]) for name in EKF._fields])
         slots = int(bus[b.mocap_latency_steps]) + 1
@@ -348,6 +377,7 @@ class Ekf(SensorStage):
             np.zeros(_N),
             np.full((flight.steps, HISTORY), np.nan),
             bus,
+            imu_samples(flight.plant),
         )
         return mem, par
 

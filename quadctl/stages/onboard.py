@@ -10,7 +10,8 @@ sees. The defaults and their sources are in docs/sensors.md. Each draws its nois
 from its own stream, np.random.default_rng([seed, stream, position]): one seed, the same samples.
 
 The read-out a stage gets at control step k was computed by the physics step that ended there, at the
-state that step started from (quadctl.plant.sensors): one physics step old.
+state that step started from (quadctl.plant.sensors): one physics step old. An ``imu`` at a rate of its
+own reads it after each of its physics steps j instead, where it describes t_j exactly.
 """
 
 from __future__ import annotations
@@ -25,11 +26,13 @@ from quadctl.errors import require
 from quadctl.frames import quat_multiply
 from quadctl.njit import njit
 from quadctl.stages.base import FlightContext, SensorStage
-from quadctl.stages.bus import BUS, check_density, flight_bus, whole_steps
+from quadctl.stages.bus import BUS, check_density, flight_bus, imu_samples, whole_physics_steps, whole_steps
 
 IMU_STREAM = 11
 MOCAP_STREAM = 12
-_IMU_HEAD = 3  # par: (every, accelerometer range, gyro range), then per control step 12 draws
+#: par of the imu: (every control steps (0: on the physics steps), accelerometer range, gyro range,
+#: physics steps per sample, physics steps per control step), then 12 draws per sample
+_IMU_HEAD = 5
 _MOCAP_HEAD = 2  # par: (every, latency steps), then per control step 7 draws
 
 #: BMI088 (Bosch Sensortec datasheet BST-BMI088-DS001): gyro rate noise density 0.014 deg/s/sqrt(Hz),
@@ -45,21 +48,55 @@ KALIBR_ACCEL_WALK = 2.0e-4  # m/s^3/sqrt(Hz)
 
 
 @njit(cache=True)
-def _imu(mem, par, k, t, x):
-    """mem = (bias (6), read-out, bus): on a sample step the read-out plus bias and white noise,
-    saturated, onto the bus; the bias walks once per sample."""
-    bias, readout, bus = mem[0], mem[1], mem[2]
-    every = int(par[0])
-    if k % every != 0:
-        bus[BUS.imu_fresh] = 0.0
-        return
-    row = _IMU_HEAD + k * 12
+def _imu_reading(bias, readout, par, row, out, at):
+    """One sample into out[at:at + 6]: the read-out plus the walked bias and white noise (the draws at
+    par[row:row + 12]), saturated at the ranges."""
     for i in range(6):
         bias[i] = bias[i] + par[row + 6 + i]
         limit = par[1] if i < 3 else par[2]
         v = readout[i] + bias[i] + par[row + i]
-        bus[BUS.imu_fx + i] = -limit if v < -limit else (limit if v > limit else v)
+        out[at + i] = -limit if v < -limit else (limit if v > limit else v)
+
+
+@njit(cache=True)
+def _imu(mem, par, k, t, x):
+    """mem = (bias (6), read-out, bus, samples): sampled on the control steps, on a sample step the
+    read-out's reading onto the bus. Sampled on the physics steps (par[0] = 0), the newest of the last
+    control step's samples onto the bus (for a consumer of one sample a step); the estimator that
+    propagates on every sample reads them all from ``samples``."""
+    bias, readout, bus, samples = mem[0], mem[1], mem[2], mem[3]
+    every = int(par[0])
+    if every == 0:
+        count = int(bus[BUS.imu_samples])
+        if count == 0:
+            bus[BUS.imu_fresh] = 0.0
+            return
+        for i in range(6):
+            bus[BUS.imu_fx + i] = samples[count - 1, 1 + i]
+        bus[BUS.imu_fresh] = 1.0
+        return
+    if k % every != 0:
+        bus[BUS.imu_fresh] = 0.0
+        return
+    _imu_reading(bias, readout, par, _IMU_HEAD + k * 12, bus, BUS.imu_fx)
     bus[BUS.imu_fresh] = 1.0
+
+
+@njit(cache=True)
+def _imu_sample(mem, par, j):
+    """After physics step j (the read-out describes t_j): on every ``par[3]``-th physics step a reading
+    into the next row of ``samples`` (j, f, omega); the rows start over with each control step's first
+    physics step, so at control step k they hold the samples of the physics steps of step k - 1."""
+    bias, readout, bus, samples = mem[0], mem[1], mem[2], mem[3]
+    every, substeps = int(par[3]), int(par[4])
+    if j % substeps == 0:
+        bus[BUS.imu_samples] = 0.0
+    if j % every != 0:
+        return
+    count = int(bus[BUS.imu_samples])
+    samples[count, 0] = j
+    _imu_reading(bias, readout, par, _IMU_HEAD + (j // every) * 12, samples[count], 1)
+    bus[BUS.imu_samples] = count + 1.0
 
 
 @dataclass(frozen=True)
@@ -69,9 +106,13 @@ class Imu(SensorStage):
     At the vehicle's centre of mass: specific force f = R^T (a - g) (m/s^2) and body rates (rad/s),
     each axis with white noise of the given density (per sqrt(Hz)), a bias that starts at a draw of
     ``*_bias`` and walks with the given intensity (per s per sqrt(Hz)), and saturation at ``*_range``;
-    sampled at ``rate`` Hz (default: every control step). Sources of the defaults: docs/sensors.md."""
+    sampled at ``rate`` Hz, a whole number of physics steps apart (default: once every control step,
+    the read-out the step sees). At a rate of its own it samples on the physics steps inside the
+    control step (:meth:`samples_physics_steps`), each sample the read-out of its physics step; an
+    estimator after it reads the control step's samples from the flight's :func:`imu_samples`.
+    Sources of the defaults: docs/sensors.md."""
 
-    rate: float | None = None  # Hz; 1 / (n control_dt)
+    rate: float | None = None  # Hz; 1 / (n physics_dt), None: every control step
     accel_density: float = BMI088_ACCEL_DENSITY
     gyro_density: float = BMI088_GYRO_DENSITY
     accel_walk: float = KALIBR_ACCEL_WALK
@@ -82,6 +123,7 @@ class Imu(SensorStage):
     gyro_range: float = BMI088_GYRO_RANGE
 
     kernel = _imu
+    sample_kernel = _imu_sample
     provides: ClassVar[tuple[str, ...]] = ("imu",)
     registered_name: ClassVar[str] = "imu"
 
@@ -94,22 +136,34 @@ class Imu(SensorStage):
         if self.rate is not None:
             require(isinstance(self.rate, (int, float)) and math.isfinite(self.rate) and self.rate > 0.0, "imu.rate", "> 0 Hz and finite", self.rate)
 
+    def samples_physics_steps(self) -> bool:
+        """At a rate of its own the IMU samples on the physics steps, inside the control step's loop."""
+        return self.rate is not None
+
     def prepare(self, flight: FlightContext) -> tuple[tuple[np.ndarray, ...], np.ndarray]:
-        every = whole_steps("imu.rate", self.rate, flight.control_dt)
-        period = every * flight.control_dt
+        substeps = round(flight.control_dt / flight.physics_dt)
+        bus = flight_bus(flight.plant)
+        if self.rate is None:  # one sample a control step: the read-out the step sees
+            every, physics_every, period, count = 1, 0, flight.control_dt, flight.steps
+            samples = imu_samples(flight.plant)
+        else:  # one every physics_every physics steps, in the loop: the read-out of each
+            every, physics_every = 0, whole_physics_steps("imu.rate", self.rate, flight.physics_dt)
+            period, count = physics_every * flight.physics_dt, -(-flight.steps * substeps // physics_every)
+            samples = imu_samples(flight.plant, -(-substeps // physics_every))
         rng = np.random.default_rng([flight.seed, IMU_STREAM, flight.position])
         white = np.repeat([self.accel_density, self.gyro_density], 3) / math.sqrt(period)
         walk = np.repeat([self.accel_walk, self.gyro_walk], 3) * math.sqrt(period)
-        draws = rng.standard_normal((flight.steps, 12)) * np.concatenate([white, walk])
+        draws = rng.standard_normal((count, 12)) * np.concatenate([white, walk])
         draws[0, 6:] = 0.0  # the bias of the first sample is the turn-on bias
         bias = rng.standard_normal(6) * np.repeat([self.accel_bias, self.gyro_bias], 3)
-        bus = flight_bus(flight.plant)
-        bus[BUS.imu_present], bus[BUS.imu_fresh] = 1.0, 0.0
+        bus[BUS.imu_present], bus[BUS.imu_fresh], bus[BUS.imu_samples] = 1.0, 0.0, 0.0
+        bus[BUS.imu_physics_every] = float(physics_every)
         for slot, value in (("accel_density", self.accel_density), ("gyro_density", self.gyro_density), ("accel_walk", self.accel_walk),
                             ("gyro_walk", self.gyro_walk), ("accel_bias", self.accel_bias), ("gyro_bias", self.gyro_bias)):  # fmt: skip
             bus[getattr(BUS, f"imu_{slot}")] = value
-        par = np.concatenate([[float(every), float(self.accel_range), float(self.gyro_range)], draws.ravel()])
-        return (bias, flight.plant.sensor_readout(), bus), par
+        head = [float(every), float(self.accel_range), float(self.gyro_range), float(physics_every), float(substeps)]
+        par = np.concatenate([head, draws.ravel()])
+        return (bias, flight.plant.sensor_readout(), bus, samples), par
 
 
 @njit(cache=True)
