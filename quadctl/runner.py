@@ -32,6 +32,8 @@ from quadctl.scenarios.scenario import flight_tables, tables_kept
 from quadctl import vehicle_scenarios as _vehicle_scenarios  # noqa: F401  (registers crazyflie-1, crazyflie-2, ...)
 from quadctl.stages.base import KINDS, FlightContext
 from quadctl.stages.bus import check_ports
+from quadctl.stages.draws import draw_stages
+from quadctl.stages.onboard import sensor_parameters
 from quadctl.stages.sensors import SensorNoise
 from quadctl.state import Reference
 
@@ -104,6 +106,7 @@ class Flight:
         disturbance_scale, disturbance_time_shift, start_offset = spec.disturbance_scale, spec.disturbance_time_shift, spec.start_offset
         inertia_variation, mass_variation, record_every = spec.inertia_variation, spec.mass_variation, spec.record_every
         pipeline = [*scen.world, *((sensor_noise,) if sensor_noise.any else ()), *faults, *stages]
+        pipeline, draws = draw_stages(pipeline, seed)  # a scenario file's drawn parameters, from this flight's seed
         check_ports(pipeline)  # every stage's inputs produced upstream (an estimator after the sensors it fuses)
         start_numba()
         vehicle_name = vehicle
@@ -155,6 +158,7 @@ class Flight:
         self.spec, self.scenario, self.timing, self.nominal, self.vehicle = spec, scen, timing, nominal, vehicle
         self.controller, self.flown_gains, self.kept, self.plant = ctrl, flown_gains, kept, sim
         self.sensors, self.actuators, self.events, self.prepared = sensors, actuators, events, prepared
+        self.draws, self.sensor_parameters = draws, sensor_parameters(pipeline)
         self.t_control, self.references, self.disturbances, self.steps, self.memory_bytes = t_ctrl, ref_array, dist, n, need
         self._flown = False
 
@@ -219,6 +223,8 @@ class Flight:
                 "sensor_noise": {k: getattr(sensor_noise, k) for k in ("position", "attitude", "velocity", "rate")},
                 "faults": [f.describe() for f in faults],
                 "stages": {kind: [st.describe() for st, _, _ in group] for kind, group in prepared.items()},
+                **({"draws": dict(self.draws)} if self.draws else {}),
+                **({"sensors": dict(self.sensor_parameters)} if self.sensor_parameters else {}),
                 **({"estimation": estimation} if estimation else {}),
                 "gains": gains_dict(flown_gains),
                 "law": flown_law(ctrl.name or type(ctrl).__name__, flown_gains),

@@ -24,7 +24,17 @@ from typing import TYPE_CHECKING, Any
 
 _EXPORTS = {
     "sampling": ("Perturbations", "draw_sample", "fly_sample", "sample_fly_arguments"),
-    "table": ("COLUMNS", "METRIC_COLUMNS", "NONDETERMINISTIC_COLUMNS", "PERTURBATION_COLUMNS", "STATUSES", "flight_row", "metric_columns", "results_frame"),
+    "table": (
+        "COLUMNS",
+        "METRIC_COLUMNS",
+        "NONDETERMINISTIC_COLUMNS",
+        "PERTURBATION_COLUMNS",
+        "SENSOR_COLUMNS",
+        "STATUSES",
+        "flight_row",
+        "metric_columns",
+        "results_frame",
+    ),
     "sweep": ("SweepInterrupted", "run_montecarlo"),
     "throughput": ("measure_sweep_throughput",),
     "stats": ("SUMMARY_COLUMNS", "plot_montecarlo", "summarize", "summary_markdown"),
@@ -44,6 +54,7 @@ if TYPE_CHECKING:
         METRIC_COLUMNS,
         NONDETERMINISTIC_COLUMNS,
         PERTURBATION_COLUMNS,
+        SENSOR_COLUMNS,
         STATUSES,
         flight_row,
         metric_columns,

@@ -247,6 +247,7 @@ def _fly_sample(opts: argparse.Namespace, controllers: str | list[str]) -> int:
     kwargs, sample = sample_flight(opts, {"scenario": opts.scenario, **_flight_options(opts)})
     with interrupts.dying():
         result = fly(names[0], **kwargs)
+    sample.update(result.info.get("sensors", {}))  # the flown sensors, drawn from the flight's seed: as the sweep's row
     if getattr(opts, "json", False):
         print(dumps_strict({**metrics_json(result), "sample": sample}))
     else:

@@ -12,6 +12,7 @@ from quadctl.metrics import ESI_STATES, INPUTS
 from quadctl.montecarlo.sampling import Perturbations, check_fly_options, draw_sample, sample_fly_arguments
 from quadctl.result import FlightResult
 from quadctl.runner import fly
+from quadctl.stages.onboard import SENSOR_PARAMETERS
 
 ID_COLUMNS = ("controller", "scenario", "sample_id", "seed", "flight_seed")
 PERTURBATION_COLUMNS = (
@@ -40,6 +41,9 @@ PERTURBATION_COLUMNS = (
     "gust_direction",  # rad
     "gust_time",  # s
 )
+#: The flown imu and mocap (a scenario file's [[stage]]s, drawn per flight where it gives distributions,
+#: quadctl.stages.draws); NaN for a sensor the flight does not fly, or a rate of once a control step.
+SENSOR_COLUMNS = SENSOR_PARAMETERS
 METRIC_COLUMNS = (
     *(f"esi_{s}" for s in ESI_STATES),
     *(f"iau_{u}" for u in INPUTS),
@@ -48,7 +52,7 @@ METRIC_COLUMNS = (
     "saturated_fraction",
 )
 STATUS_COLUMNS = ("status", "failure_time", "failure_quantity", "message", "wall_s")
-COLUMNS = (*ID_COLUMNS, *PERTURBATION_COLUMNS, *METRIC_COLUMNS, *STATUS_COLUMNS)
+COLUMNS = (*ID_COLUMNS, *PERTURBATION_COLUMNS, *SENSOR_COLUMNS, *METRIC_COLUMNS, *STATUS_COLUMNS)
 STATUSES = ("ok", "diverged", "error")
 # wall_s is the one column that is not a function of (controller, scenario, seed, sample id, options)
 NONDETERMINISTIC_COLUMNS = ("wall_s",)
@@ -127,6 +131,7 @@ def flight_row(
         check_fly_options(fly_options)
         result = fly(controller, scenario, **sample_fly_arguments(perturbations, sample), **fly_options)
         row["scenario"] = result.scenario
+        row.update(result.info.get("sensors", {}))
         row["status"] = result.status
         if result.ok:
             row.update(metric_columns(result))

@@ -26,7 +26,8 @@
 
     [[stage]]                     # any registered stage by name (quadctl list), with its parameters
     type = "sensor-noise"
-    position = 0.01
+    position = 0.01               # or drawn per flight: { uniform = [lo, hi] }, { loguniform = [lo, hi] },
+                                  # { choice = [a, b, ...] } (quadctl.stages.draws)
 
 Every value is checked where it is read; errors name the file and the line.
 """
@@ -127,13 +128,18 @@ def _push(checker: Checker, path: tuple, value: Any, duration: float) -> Any:
 
 
 def _stage(checker: Checker, path: tuple, value: Any) -> Any:
-    from quadctl.stages import STAGES, make_stage
+    from quadctl.stages import STAGES
+    from quadctl.stages.draws import DrawnStage, distribution_of, drawn_stage
 
     if not isinstance(value, dict):
         raise checker.wrong_type(path, "a table with type = a registered stage name", value)
     kind = checker.choice(path + ("type",), checker.required(path, value, "type", "a registered stage name"), STAGES.names())
     params = {k: v for k, v in value.items() if k != "type"}
-    return _checked(checker, path, lambda: make_stage(kind, params))
+    for key, given in params.items():  # a drawn parameter: its distribution and its support checked at its own line
+        distribution = _checked(checker, path + (key,), lambda: distribution_of(given))
+        if distribution is not None:
+            _checked(checker, path + (key,), lambda: DrawnStage(kind, (), ((key, distribution),)))
+    return _checked(checker, path, lambda: drawn_stage(kind, params))
 
 
 __all__ = ["read_world", "WIND_KEYS", "TURBULENCE_KEYS", "GUST_KEYS", "PUSH_KEYS"]

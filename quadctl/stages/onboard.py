@@ -18,7 +18,8 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import ClassVar
+from collections.abc import Sequence
+from typing import Any, ClassVar
 
 import numpy as np
 
@@ -249,4 +250,26 @@ class Mocap(SensorStage):
         return (np.zeros((latency + 1, 8)), flight.plant.sensor_readout(), bus), par
 
 
-__all__ = ["Imu", "Mocap", "IMU_STREAM", "MOCAP_STREAM"]
+#: The parameters of the flown imu and mocap a flight records (info["sensors"]) and a sweep's rows carry.
+SENSOR_PARAMETERS = (
+    *(f"imu_{name}" for name in ("rate", "accel_density", "gyro_density", "accel_walk", "gyro_walk", "accel_bias", "gyro_bias")),
+    *(f"mocap_{name}" for name in ("rate", "position_noise", "attitude_noise", "latency", "dropout")),
+)
+
+
+def sensor_parameters(pipeline: Sequence[Any]) -> dict[str, float]:
+    """:data:`SENSOR_PARAMETERS` of the first imu and mocap of a flight's ``pipeline`` (a rate of None,
+    once a control step: NaN); none of a sensor it does not fly."""
+    out: dict[str, float] = {}
+    for cls, prefix in ((Imu, "imu_"), (Mocap, "mocap_")):
+        stage = next((s for s in pipeline if isinstance(s, cls)), None)
+        if stage is None:
+            continue
+        for key in SENSOR_PARAMETERS:
+            if key.startswith(prefix):
+                value = getattr(stage, key[len(prefix) :])
+                out[key] = math.nan if value is None else float(value)
+    return out
+
+
+__all__ = ["Imu", "Mocap", "IMU_STREAM", "MOCAP_STREAM", "SENSOR_PARAMETERS", "sensor_parameters"]
