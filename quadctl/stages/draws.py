@@ -51,9 +51,10 @@ class Distribution:
     def __post_init__(self) -> None:
         if self.kind not in DISTRIBUTIONS:
             raise ConfigError(f"a distribution must be one of {', '.join(DISTRIBUTIONS)}, got {self.kind!r}")
-        values = tuple(float(v) for v in self.values)
-        object.__setattr__(self, "values", values)
-        ok = bool(values) and all(math.isfinite(v) for v in values)
+        numbers = all(isinstance(v, (int, float, np.integer, np.floating)) and not isinstance(v, bool) for v in self.values)
+        values = tuple(float(v) for v in self.values) if numbers else ()
+        ok = numbers and bool(values) and all(math.isfinite(v) for v in values)
+        object.__setattr__(self, "values", values if ok else tuple(self.values))
         if self.kind != "choice":
             ok = ok and len(values) == 2 and values[0] <= values[1] and (self.kind == "uniform" or values[0] > 0.0)
         if not ok:

@@ -103,6 +103,9 @@ def test_draws_are_each_stages_own_stream():
     (4, 'accel_bias = { choice = [0.0, -0.1] }', "reaches -0.1: imu.accel_bias must be >= 0"),
     (4, 'rate = { uniform = [0.0, 1000.0] }', "imu.rate must be > 0"),
     (4, 'gyro_walk = { uniform = "1e-6" }', "uniform must be [lo, hi]"),
+    (4, 'gyro_walk = { uniform = [1.0e-6, "a"] }', "uniform must be [lo, hi] with lo <= hi of finite numbers"),
+    (4, 'gyro_walk = { choice = [true] }', "choice must be a non-empty array"),
+    (4, 'gyro_walk = { uniform = [1.0e-6, nan] }', "uniform must be [lo, hi] with lo <= hi of finite numbers"),
 ])  # fmt: skip
 def test_a_distribution_the_stage_refuses_is_refused_at_its_line(tmp_path, line, text, message):
     path = drawn_scenario(tmp_path, f'\n[[stage]]\ntype = "imu"\n{text}\n')
