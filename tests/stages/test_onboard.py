@@ -6,7 +6,6 @@ from __future__ import annotations
 import dataclasses
 from typing import ClassVar
 
-import mujoco
 import numpy as np
 import pytest
 
@@ -57,10 +56,11 @@ class SampleKeeper(SensorStage):
 @pytest.mark.parametrize("rate, every", [(1000.0, 1), (500.0, 2)])
 def test_fast_imu_samples_are_mujocos_specific_force_and_rate_at_their_physics_steps(rate, every):
     """Noiseless, on MuJoCo: the samples come from every ``every``-th physics step j, each once and in
-    order (a control step finds those of the physics steps of the step before). Where j starts a
-    control step k the state at t_j is the record's row k: a fresh MuJoCo model put in that state,
-    holding the command and disturbance of that physics step, reads (mj_forward) the same specific
-    force to 1e-9 m/s^2 and body rates to 1e-9 rad/s as the sample."""
+    order (a control step finds those of the physics steps of the step before). Each equals what
+    MuJoCo itself reads at its physics step: a fresh model put in the record's state of control step
+    k (the state at t_j for j = 9 k), holding that step's command and each physics step's disturbance,
+    stepped through the control step, has after each physics step j the same specific force to
+    1e-9 m/s^2 and body rates to 1e-9 rad/s in its sensordata."""
     keeper = SampleKeeper()
     flight = Flight(FlightSpec(controller="pid", scenario="2", plant="mujoco-generalized", stages=(_noiseless_imu(rate), keeper), duration=3.0, **FAST))
     dist = flight.disturbances
@@ -71,23 +71,23 @@ def test_fast_imu_samples_are_mujocos_specific_force_and_rate_at_their_physics_s
     # the last control step's physics steps are never seen by a control step
     expected = np.arange(0, (len(r) - 1) * substeps, every)
     assert np.array_equal(kept[:, 0], expected)
+    samples = {int(row[0]): row[1:] for row in kept}
     plant = make_plant("mujoco-generalized", params=flight.vehicle, timestep=FAST["physics_dt"])
+    readout = plant.sensor_readout()
     checked = 0
-    for row in kept:
-        j = int(row[0])
-        if j % substeps:
-            continue
-        k = j // substeps
+    for k in range(len(r) - 1):
         s = r.states[k]
         plant.reset(position=tuple(s[0:3]), euler=tuple(s[3:6]), velocity=tuple(s[6:9]), body_rates=body_rates_from_euler_rates(*s[3:5], *s[9:12]))
-        plant.apply_command(*r.applied[k])
-        plant.set_disturbance(tuple(dist[j, 0:3]), tuple(dist[j, 3:6]))
-        mujoco.mj_forward(plant.model, plant.data)
-        readout = plant.sensor_readout()
-        assert np.allclose(row[1:4], readout[0:3], rtol=0.0, atol=1e-9), (j, row[1:4], readout[0:3])
-        assert np.allclose(row[4:7], readout[3:6], rtol=0.0, atol=1e-9), (j, row[4:7], readout[3:6])
-        checked += 1
-    assert checked == len(expected[expected % substeps == 0])
+        for j in range(k * substeps, (k + 1) * substeps):
+            plant.apply_command(*r.applied[k])
+            plant.set_disturbance(tuple(dist[j, 0:3]), tuple(dist[j, 3:6]))
+            plant.step()  # its sensordata: the state the step started from, t_j
+            if j % every == 0:
+                sample = samples[j]
+                assert np.allclose(sample[0:3], readout[0:3], rtol=0.0, atol=1e-9), (j, sample[0:3], readout[0:3])
+                assert np.allclose(sample[3:6], readout[3:6], rtol=0.0, atol=1e-9), (j, sample[3:6], readout[3:6])
+                checked += 1
+    assert checked == len(expected)
 
 
 def test_noiseless_fast_imu_estimate_follows_the_truth():
