@@ -355,7 +355,9 @@ def _stage_dict(stage: Stage) -> dict[str, Any]:
     names = [name for name, cls in STAGES.items() if cls is type(stage)]
     if not names:
         raise ConfigError(f"a spec with the unregistered stage {stage.describe()} cannot be written: register it (quadctl.stages.register_stage)")
-    params = {f.name: getattr(stage, f.name) for f in dataclasses.fields(stage)} if dataclasses.is_dataclass(stage) else {}
+    fields = dataclasses.fields(stage) if dataclasses.is_dataclass(stage) else ()
+    # a parameter left at a default of None (e.g. an IMU at the control rate) is written by leaving it out: TOML has no null
+    params = {f.name: getattr(stage, f.name) for f in fields if not (getattr(stage, f.name) is None and f.default is None)}
     return {"stage": names[0], **{k: (list(v) if isinstance(v, tuple) else v) for k, v in params.items()}}
 
 

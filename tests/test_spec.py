@@ -104,6 +104,15 @@ def test_a_spec_round_trips_through_a_dict_and_toml(tmp_path):
     assert FlightSpec.from_toml(path) == spec
 
 
+def test_a_spec_with_stages_left_at_a_default_of_none_round_trips_through_toml(tmp_path):
+    stages = tuple(quadctl.stages.make_stage(name, {}) for name in ("imu", "mocap", "ekf"))
+    spec = FlightSpec(scenario="2", duration=3.0, stages=stages)
+    assert any(getattr(s, f.name) is None for s in stages for f in dataclasses.fields(s))  # what TOML cannot hold
+    path = tmp_path / "flight.toml"
+    path.write_text(spec.to_toml())
+    assert FlightSpec.from_toml(path) == spec
+
+
 def test_a_flight_file_error_names_its_file_and_line(tmp_path):
     path = tmp_path / "bad.toml"
     path.write_text('controller = "pid"\nseed = [1, \n')
