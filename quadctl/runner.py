@@ -31,8 +31,6 @@ from quadctl.scenarios import Scenario
 from quadctl.scenarios.scenario import flight_tables, tables_kept
 from quadctl import vehicle_scenarios as _vehicle_scenarios  # noqa: F401  (registers crazyflie-1, crazyflie-2, ...)
 from quadctl.stages.base import KINDS, FlightContext
-from quadctl.stages.draws import draw_stages
-from quadctl.stages.onboard import sensor_parameters
 from quadctl.stages.sensors import SensorNoise
 from quadctl.state import Reference
 
@@ -104,7 +102,7 @@ class Flight:
         gains, set_gains = spec.gains, spec.set_gains
         disturbance_scale, disturbance_time_shift, start_offset = spec.disturbance_scale, spec.disturbance_time_shift, spec.start_offset
         inertia_variation, mass_variation, record_every = spec.inertia_variation, spec.mass_variation, spec.record_every
-        pipeline, draws = draw_stages(spec.pipeline, seed)  # a scenario file's drawn parameters, from this flight's seed (ports checked by the spec)
+        pipeline, draws, sensed_with = spec.drawn_pipeline  # drawn parameters from this flight's seed; ports checked by the spec
         start_numba()
         vehicle_name = vehicle
         nominal = nominal_params(vehicle_name)
@@ -151,7 +149,7 @@ class Flight:
         self.spec, self.scenario, self.timing, self.nominal, self.vehicle = spec, scen, timing, nominal, vehicle
         self.controller, self.flown_gains, self.kept, self.plant = ctrl, flown_gains, kept, sim
         self.sensors, self.actuators, self.events, self.prepared = sensors, actuators, events, prepared
-        self.draws, self.sensor_parameters = draws, sensor_parameters(pipeline)
+        self.draws, self.sensor_parameters = draws, sensed_with
         self.t_control, self.references, self.disturbances, self.steps, self.memory_bytes = t_ctrl, ref_array, dist, n, need
         self._flown = False
 

@@ -221,6 +221,11 @@ class FlightSpec:
         from quadctl.stages.bus import check_ports
 
         check_ports(self.pipeline)  # every stage's inputs produced upstream (an estimator after the sensors it fuses)
+        from quadctl.stages.draws import draw_stages
+        from quadctl.stages.onboard import sensor_parameters
+
+        drawn, draws = draw_stages(self.pipeline, self.seed)  # a drawn parameter refused now, at its file and line, not in the flight
+        put("_drawn", (tuple(drawn), draws, sensor_parameters(drawn)))
 
     # -- derived -------------------------------------------------------------------------------------
     @property
@@ -234,6 +239,14 @@ class FlightSpec:
         it adds any), the faults, then the stages given."""
         noise = (self.sensor_noise,) if self.sensor_noise.any else ()
         return (*self.timing.scenario.world, *noise, *self.faults, *self.stages)
+
+    @property
+    def drawn_pipeline(self) -> tuple[tuple[Any, ...], dict[str, float], dict[str, float]]:
+        """The :attr:`pipeline` as this flight flies it: each stage with drawn parameters (a scenario
+        file's ``{ uniform = [lo, hi] }``) drawn from the flight's seed; the drawn values by
+        ``stage.parameter``; and the parameters of the IMU and motion capture flown. Drawn (and so
+        checked) when the spec is built."""
+        return self._drawn  # type: ignore[attr-defined]
 
     @property
     def controller_name(self) -> str:

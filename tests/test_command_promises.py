@@ -466,7 +466,9 @@ def fresh_gl(monkeypatch):
 
     monkeypatch.setattr(quadctl.video, "_backend", None)
     monkeypatch.setattr(quadctl.gl_check, "_verified", set())
-    monkeypatch.delenv("PYOPENGL_PLATFORM", raising=False)
+    # set, then deleted: monkeypatch restores the variable (absent) even when the backend choice sets it
+    monkeypatch.setenv("PYOPENGL_PLATFORM", "")
+    monkeypatch.delenv("PYOPENGL_PLATFORM")
 
 
 def test_defect_12_bogus_mujoco_gl_is_one_line_for_every_command(monkeypatch, no_flight, capsys):
