@@ -143,6 +143,11 @@ def stop_pool(workers: int) -> None:
         if proc.is_alive():
             proc.kill()
             proc.join(1.0)
+    # The executor's manager thread closes its wake-up pipe as it ends; exiting while it still runs races
+    # concurrent.futures' exit hook writing to that pipe ("Exception ignored ... Bad file descriptor").
+    manager = getattr(found, "_executor_manager_thread", None)  # CPython 3.9-3.13
+    if manager is not None and manager.is_alive():
+        manager.join(2.0)
 
 
 def stop_all_pools() -> None:
