@@ -139,26 +139,82 @@ def _file_hash(path: str) -> str:
         return f"unreadable:{path}"
 
 
+#: Where a flight's code starts: every quadctl module it imports, at any depth, defines its numbers.
+FLIGHT_ENTRY = "quadctl.runner"
+#: Packages a flight reaches only to draw its result (FlightResult.plot): they cannot move a number.
+DRAWING_ONLY = ("quadctl.plots",)
+
+
+def flight_modules(entry: str = FLIGHT_ENTRY) -> list[str]:
+    """The modules of ``entry``'s package that it imports, directly or through another, anywhere in their bodies
+    (function-level imports too): read from the source, without importing it. Commands, figures, videos
+    and reports are not among them, so an edit to them leaves a sweep resumable."""
+    import ast
+    import importlib.util
+
+    def source(name: str) -> str | None:
+        spec = importlib.util.find_spec(name)
+        return spec.origin if spec is not None and spec.origin and spec.origin.endswith(".py") else None
+
+    def is_module(name: str) -> bool:
+        try:
+            return importlib.util.find_spec(name) is not None
+        except (ImportError, ValueError):
+            return False
+
+    top = entry.split(".")[0]
+    seen: set[str] = set()
+    todo = [entry]
+    while todo:
+        name = todo.pop()
+        if name in seen or name.startswith(DRAWING_ONLY) or source(name) is None:
+            continue
+        seen.add(name)
+        parts = name.split(".")
+        for i in range(1, len(parts)):  # a module's packages run their __init__ first
+            todo.append(".".join(parts[:i]))
+        tree = ast.parse(Path(source(name)).read_text(encoding="utf-8"))
+        package = name if Path(source(name)).name == "__init__.py" else name.rpartition(".")[0]
+        for node in ast.walk(tree):
+            if isinstance(node, ast.Import):
+                todo += [a.name for a in node.names if a.name.split(".")[0] == top]
+            elif isinstance(node, ast.ImportFrom):
+                base = node.module or ""
+                if node.level:
+                    base = ".".join(package.split(".")[: len(package.split(".")) - node.level + 1] + ([base] if base else []))
+                if base.split(".")[0] != top:
+                    continue
+                todo.append(base)
+                todo += [f"{base}.{a.name}" for a in node.names if is_module(f"{base}.{a.name}")]
+    return sorted(seen)
+
+
 @lru_cache(maxsize=1)
 def code_record() -> dict[str, Any]:
-    """quadctl's version, a hash of each of its .py files (by path in the package) and the versions of
-    :data:`LIBRARIES`."""
+    """quadctl's version, a hash of each module a flight runs (:func:`flight_modules`, by path in the
+    package) and of each MJCF model file, and the versions of :data:`LIBRARIES`."""
     import importlib.metadata
+    import importlib.util
 
     import quadctl
 
     root = Path(quadctl.__file__).parent
     files = {}
-    for path in sorted(root.rglob("*.py")):
-        if "__pycache__" not in path.parts:
-            files[path.relative_to(root).as_posix()] = hashlib.sha256(path.read_bytes()).hexdigest()[:16]
+    for name in flight_modules():
+        path = Path(importlib.util.find_spec(name).origin)
+        files[path.relative_to(root).as_posix()] = hashlib.sha256(path.read_bytes()).hexdigest()[:16]
+    from quadctl.model import models_dir
+
+    models = models_dir()  # the MJCF files: a changed inertia or actuator moves every MuJoCo flight
+    for path in sorted(models.rglob("*.xml")):
+        files[f"models/{path.relative_to(models).as_posix()}"] = hashlib.sha256(path.read_bytes()).hexdigest()[:16]
     libraries = {}
     for lib in LIBRARIES:
         try:
             libraries[lib] = importlib.metadata.version(lib)
         except importlib.metadata.PackageNotFoundError:
             libraries[lib] = "absent"
-    return {"quadctl": quadctl.__version__, "libraries": libraries, "files": files}
+    return {"quadctl": quadctl.__version__, "libraries": libraries, "files": dict(sorted(files.items()))}
 
 
 def sweep_definition(scenario_argument: Any, scenario: Any, seed: int, perturbations: Any, fly_options: Mapping[str, Any]) -> dict[str, Any]:

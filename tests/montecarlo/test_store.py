@@ -399,6 +399,39 @@ def test_defect_15_the_default_control_dt_given_explicitly_resumes(scenario_file
 
 
 # --- the fingerprint: everything that defines the flights ---------------------------------------------
+def test_the_flight_code_is_what_the_runner_imports_at_any_depth(tmp_path, monkeypatch):
+    import sys
+
+    from quadctl.montecarlo.fingerprint import code_record, flight_modules
+
+    pkg = tmp_path / "fakepkg"
+    (pkg / "sub").mkdir(parents=True)
+    (pkg / "__init__.py").write_text("")
+    (pkg / "sub" / "__init__.py").write_text("from . import deep\n")
+    (pkg / "entry.py").write_text("import os\nfrom fakepkg.helper import thing\n\ndef later():\n    from .sub import other\n")
+    (pkg / "helper.py").write_text("thing = 1\n")
+    (pkg / "sub" / "other.py").write_text("")
+    (pkg / "sub" / "deep.py").write_text("")
+    (pkg / "unused.py").write_text("import fakepkg.entry\n")  # imports the flight, is not imported by it
+    monkeypatch.syspath_prepend(str(tmp_path))
+    assert flight_modules("fakepkg.entry") == ["fakepkg", "fakepkg.entry", "fakepkg.helper", "fakepkg.sub", "fakepkg.sub.deep", "fakepkg.sub.other"]
+    sys.modules.pop("fakepkg", None)
+    reached = flight_modules()
+    assert {
+        "quadctl.runner",
+        "quadctl.flight.step",
+        "quadctl.plant.mujoco_plant",
+        "quadctl.controllers.pid",
+        "quadctl.stages.ekf",
+        "quadctl.wind.dryden",
+    } <= set(reached)
+    assert not [
+        m for m in reached if m.startswith(("quadctl.cli", "quadctl.commands", "quadctl.video", "quadctl.report", "quadctl.plots", "quadctl.montecarlo"))
+    ]
+    files = code_record()["files"]
+    assert "cli.py" not in files and "commands/fly.py" not in files and "models/quadrotor.xml" in files and "flight/step.py" in files
+
+
 def test_the_sweep_record_holds_every_setting_the_gains_and_the_code(scenario_file, tmp_path, monkeypatch):
     out = tmp_path / "mc"
     sweep(scenario_file, out, 2)
