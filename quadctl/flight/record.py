@@ -75,7 +75,7 @@ def flight_bytes(
     return 8 * (steps * (len(REFERENCE) + 1) + steps * substeps * 6 + own + max(record, setup))
 
 
-#: Columns a piecewise signal holds while it evaluates one (quadctl.scenarios.signals: the piece's
+#: Columns a piecewise signal holds while it evaluates one (quadctl.trajectories.signals: the piece's
 #: result, its argument, sine and scaled sine, and the signal's output).
 SIGNAL_SCRATCH_COLUMNS = 5
 

@@ -9,9 +9,9 @@ from quadctl.errors import ConfigError, UnknownNameError
 from quadctl.registry import Registry
 from quadctl.scenarios.files import is_scenario_path, load_scenario_file
 from quadctl.scenarios.paper import scenario_1, scenario_2
-from quadctl.scenarios.scenario import Scenario
-from quadctl.scenarios.signals import Piece, PiecewiseSignal, Sinusoid, cosine
+from quadctl.scenarios.scenario import Scenario, scenario_from
 from quadctl.scenarios.tuning import tuning_scenario, tuning_steps_scenario
+from quadctl.trajectories.signals import Piece, PiecewiseSignal, Sinusoid, cosine
 
 #: Scenario factories by name; installed packages add theirs through the entry-point group
 #: ``quadctl.scenarios`` (target: a function returning a Scenario).
@@ -46,4 +46,15 @@ def get_scenario(name: str | os.PathLike[str] | Scenario) -> Scenario:
     raise UnknownNameError("scenario", str(name), SCENARIOS.names())
 
 
-__all__ = ["SCENARIOS", "Scenario", "PiecewiseSignal", "Piece", "Sinusoid", "cosine", "get_scenario", "load_scenario_file", "register_scenario"]
+__all__ = [
+    "SCENARIOS",
+    "Scenario",
+    "PiecewiseSignal",
+    "Piece",
+    "Sinusoid",
+    "cosine",
+    "get_scenario",
+    "load_scenario_file",
+    "register_scenario",
+    "scenario_from",
+]

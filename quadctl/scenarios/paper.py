@@ -6,7 +6,7 @@ import functools
 import math
 
 from quadctl.scenarios.scenario import Scenario
-from quadctl.scenarios.signals import Piece, PiecewiseSignal, Sinusoid, cosine
+from quadctl.trajectories.signals import Piece, PiecewiseSignal, Sinusoid, cosine
 
 TWO_PI = 2.0 * math.pi
 const = PiecewiseSignal.constant

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import threading
 from collections import OrderedDict
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -11,8 +12,8 @@ import numpy as np
 
 from quadctl.bounds import check_duration
 from quadctl.errors import ConfigError, require
-from quadctl.scenarios.signals import PiecewiseSignal
 from quadctl.state import Reference
+from quadctl.trajectories.signals import PiecewiseSignal
 
 
 def signal_is_finite(signal: PiecewiseSignal, duration: float) -> bool:
@@ -152,3 +153,30 @@ def flight_tables(scenario: Scenario, steps: int, control_dt: float, substeps: i
             while len(_TABLES) > _TABLES_KEPT:
                 _TABLES.popitem(last=False)
     return tables
+
+
+def scenario_from(
+    trajectory: Any,
+    duration: float,
+    *,
+    name: str = "trajectory",
+    description: str = "",
+    yaw: float | Any = None,
+    disturbance: Sequence[Any] | None = None,
+    transient: float = 2.0,
+) -> Scenario:
+    """A :class:`Scenario` flying ``trajectory`` (a :class:`~quadctl.trajectories.Trajectory` or any
+    :class:`~quadctl.trajectories.TrajectoryLike`).
+
+    ``yaw``: None takes the trajectory's own yaw (0 for the built-in trajectories), a number is a constant
+    desired yaw (rad), a signal object is used as it is. ``disturbance``: six signals (d_x .. d_psi,
+    as Scenario), default zero.
+    """
+    from quadctl.trajectories.base import signals_of
+
+    x, y, z, psi = signals_of(trajectory, duration)
+    if yaw is not None:
+        psi = yaw if hasattr(yaw, "evaluate") else PiecewiseSignal.constant(float(yaw))
+    if disturbance is None:
+        disturbance = tuple(PiecewiseSignal.constant(0.0) for _ in range(6))
+    return Scenario(name, description, duration, (x, y, z), psi, tuple(disturbance), transient)  # type: ignore[arg-type]

@@ -7,10 +7,9 @@ from __future__ import annotations
 import math
 from typing import Any
 
-from quadctl.errors import ConfigError
 from quadctl.bounds import MAX_DURATION, MAX_WAVE_FREQUENCY
+from quadctl.errors import ConfigError
 from quadctl.scenarios.scenario import Scenario, signal_is_finite
-from quadctl.scenarios.signals import Piece, PiecewiseSignal, Sinusoid, cosine
 from quadctl.scenarios.toml_lines import KeyPath
 from quadctl.scenarios.toml_schema import (
     AXES,
@@ -27,6 +26,7 @@ from quadctl.scenarios.toml_schema import (
     Checker,
     parameter_name,
 )
+from quadctl.trajectories.signals import Piece, PiecewiseSignal, Sinusoid, cosine
 
 
 class ScenarioReader(Checker):

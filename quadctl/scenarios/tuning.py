@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 
 from quadctl.scenarios.scenario import Scenario
-from quadctl.scenarios.signals import Piece, PiecewiseSignal, Sinusoid, cosine
+from quadctl.trajectories.signals import Piece, PiecewiseSignal, Sinusoid, cosine
 
 
 def tuning_scenario() -> Scenario:

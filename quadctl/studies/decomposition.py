@@ -26,7 +26,7 @@ from quadctl.batch import fly_many
 from quadctl.metrics import ESI_STATES, window_mask
 from quadctl.scenarios import get_scenario
 from quadctl.scenarios.scenario import Scenario
-from quadctl.scenarios.signals import PiecewiseSignal
+from quadctl.trajectories.signals import PiecewiseSignal
 
 # source name -> the disturbance rows (d_x, d_y, d_z, d_phi, d_theta, d_psi) it keeps
 SOURCES: dict[str, tuple[int, ...]] = {"d_x": (0,), "d_y": (1,), "d_z": (2,), "attitude disturbances": (3, 4, 5)}

@@ -8,14 +8,14 @@
 
 Each is a :class:`Trajectory`: ``evaluate(t, derivative)`` (N, 3), ``position``/``velocity``/
 ``acceleration``/``jerk``/``snap``, and ``axes``, three signals a :class:`~quadctl.scenarios.Scenario`
-takes as its ``position``. :func:`scenario_from` builds a Scenario from a Trajectory or from any object
+takes as its ``position``. :func:`quadctl.scenarios.scenario_from` builds a Scenario from a Trajectory or from any object
 with ``position(t)``, ``velocity(t)``, ``acceleration(t)`` and ``yaw(t)`` (:class:`TrajectoryLike`).
 Scenario files name them with ``[trajectory] type = ...`` (docs/scenario-files.md).
 """
 
 from __future__ import annotations
 
-from quadctl.trajectories.base import AxisSignal, Trajectory, TrajectoryLike, scenario_from, signals_of
+from quadctl.trajectories.base import AxisSignal, Trajectory, TrajectoryLike, signals_of
 from quadctl.trajectories.periodic import Circle, FigureEight, Helix, Lissajous
 from quadctl.trajectories.polynomial import MinimumSnap, SmoothStep
 
@@ -29,6 +29,5 @@ __all__ = [
     "SmoothStep",
     "Trajectory",
     "TrajectoryLike",
-    "scenario_from",
     "signals_of",
 ]

@@ -3,29 +3,26 @@
 
 A :class:`~quadctl.scenarios.Scenario` reads its position through three signal objects, each with
 ``evaluate(t, derivative)`` and ``starts`` (the interface of
-:class:`~quadctl.scenarios.signals.PiecewiseSignal`). Every :class:`Trajectory` gives them as
+:class:`~quadctl.trajectories.signals.PiecewiseSignal`). Every :class:`Trajectory` gives them as
 :attr:`Trajectory.axes`, so a Scenario is built from a trajectory without any change to Scenario
-(:func:`scenario_from`).
+(:func:`quadctl.scenarios.scenario_from`).
 
 From Python, any object with ``position(t)``, ``velocity(t)``, ``acceleration(t)`` (each (N, 3), world
 frame) and ``yaw(t)`` ((N,), rad) is a trajectory (:class:`TrajectoryLike`); optional ``yaw_rate(t)``,
 ``yaw_acceleration(t)``, ``jerk(t)``, ``snap(t)`` and ``starts`` are used when present.
-:func:`signals_of` turns one into signals, :func:`scenario_from` into a Scenario.
+:func:`signals_of` turns one into signals, :func:`quadctl.scenarios.scenario_from` into a Scenario.
 """
 
 from __future__ import annotations
 
 import math
 from abc import ABC, abstractmethod
-from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
 from quadctl.errors import ConfigError, require
-from quadctl.scenarios.scenario import Scenario
-from quadctl.scenarios.signals import PiecewiseSignal
 
 MAX_DERIVATIVE = 4  # position, velocity, acceleration, jerk, snap
 
@@ -213,28 +210,4 @@ def signals_of(trajectory: Any, duration: float | None = None) -> tuple[Any, Any
     return x, y, z, psi
 
 
-def scenario_from(
-    trajectory: Any,
-    duration: float,
-    *,
-    name: str = "trajectory",
-    description: str = "",
-    yaw: float | Any = None,
-    disturbance: Sequence[Any] | None = None,
-    transient: float = 2.0,
-) -> Scenario:
-    """A :class:`Scenario` flying ``trajectory`` (a :class:`Trajectory` or any :class:`TrajectoryLike`).
-
-    ``yaw``: None takes the trajectory's own yaw (0 for the built-in trajectories), a number is a constant
-    desired yaw (rad), a signal object is used as it is. ``disturbance``: six signals (d_x .. d_psi,
-    as Scenario), default zero.
-    """
-    x, y, z, psi = signals_of(trajectory, duration)
-    if yaw is not None:
-        psi = yaw if hasattr(yaw, "evaluate") else PiecewiseSignal.constant(float(yaw))
-    if disturbance is None:
-        disturbance = tuple(PiecewiseSignal.constant(0.0) for _ in range(6))
-    return Scenario(name, description, duration, (x, y, z), psi, tuple(disturbance), transient)  # type: ignore[arg-type]
-
-
-__all__ = ["AxisSignal", "MAX_DERIVATIVE", "Trajectory", "TrajectoryLike", "scenario_from", "signals_of"]
+__all__ = ["AxisSignal", "MAX_DERIVATIVE", "Trajectory", "TrajectoryLike", "signals_of"]

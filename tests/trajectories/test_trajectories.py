@@ -14,8 +14,8 @@ from scipy.linalg import null_space
 
 from quadctl.errors import ConfigError
 from quadctl.runner import fly
-from quadctl.scenarios import Scenario
-from quadctl.trajectories import Circle, FigureEight, Helix, Lissajous, MinimumSnap, SmoothStep, Trajectory, TrajectoryLike, scenario_from
+from quadctl.scenarios import Scenario, scenario_from
+from quadctl.trajectories import Circle, FigureEight, Helix, Lissajous, MinimumSnap, SmoothStep, Trajectory, TrajectoryLike
 from quadctl.trajectories.polynomial import _constraints, evaluate_pieces, septic_spline_coefficients, snap_gram
 
 WAYPOINTS = [(0.0, 0.0, 1.0), (1.0, 0.5, 1.5), (2.0, -1.0, 1.0), (0.5, 2.0, 2.0), (0.0, 0.0, 1.2)]
