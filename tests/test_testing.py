@@ -42,7 +42,7 @@ def test_every_builtin_controller_keeps_every_contract(name):
 def test_every_builtin_stage_is_listed():
     from quadctl.stages import STAGES
 
-    # the onboard sensors and the estimators that fuse them are checked together in tests/test_onboard_estimation.py
+    # the onboard sensors and the estimators that fuse them are checked together in tests/test_estimation.py
     assert set(BUILTIN_STAGES) | {"rotor-thrust", "imu", "mocap", "ekf", "complementary"} == set(STAGES.names())
 
 

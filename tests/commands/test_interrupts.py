@@ -21,7 +21,7 @@ from quadctl.bounds import WORKERS_PER_CORE, usable_cores
 from quadctl.cli import main
 from quadctl.executor import CONNECT_TIMEOUT_S, Executor, descendants
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 NOTICE = "quadctl: compiling"  # numba's first-flight notices on stderr are not the command's lines
 
 
