@@ -9,6 +9,7 @@ The one field written after compiling is the free joint's per-dof damping, which
 from __future__ import annotations
 
 import os
+import threading
 from pathlib import Path
 
 import mujoco
@@ -74,18 +75,26 @@ def build_model(
     params: VehicleParams | None = None,
     timestep: float = PAPER_TIMESTEP,
     vehicle: str | None = None,
+    pictures: bool = True,
 ) -> tuple[mujoco.MjModel, VehicleParams]:
     """Compile a model variant of a vehicle, optionally with another mass, inertia and drag.
 
     The vehicle is ``vehicle``, else the one ``params`` names, else the paper's (quadctl.vehicles).
+    ``pictures`` False: the model without its textures, which only rendering reads (the floor's
+    512 x 512 checker is half of compiling the model; the physics is the same number for number).
     Returns the compiled model and the parameters read back from it (the single copy of the numbers).
     """
     require(np.isfinite(timestep) and timestep > 0.0, "timestep", "> 0 s", timestep)
     name = vehicle if vehicle is not None else (params.name if params is not None else PAPER_VEHICLE)
     if params is not None and params.name != name:
         raise ConfigError(f"params are of vehicle {params.name!r}, the model asked for is {name!r}")
-    spec = mujoco.MjSpec.from_file(str(model_path(variant, name)))
+    spec = _parsed(model_path(variant, name))
     spec.option.timestep = float(timestep)
+    if not pictures:
+        for material in spec.materials:
+            material.textures = [""] * len(material.textures)
+        for texture in list(spec.textures):
+            spec.delete(texture)
     if params is not None:
         body = spec.body(VEHICLE_BODY)
         body.mass = float(params.mass)
@@ -103,6 +112,21 @@ def build_model(
     read = params_from_model(model)
     _apply_drag(model, read)
     return model, read
+
+
+_PARSED: dict[str, tuple[int, mujoco.MjSpec]] = {}  # file -> (its version, its parsed spec)
+_PARSED_LOCK = threading.Lock()  # a sweep's threads build their vehicles at once
+
+
+def _parsed(path: Path) -> mujoco.MjSpec:
+    """A copy of the MJCF file's ``MjSpec``, each version of the file parsed once (every vehicle of a
+    sweep is an edit of the same file); the copy is the caller's to edit and compile."""
+    version = path.stat().st_mtime_ns
+    with _PARSED_LOCK:
+        kept = _PARSED.get(str(path))
+        if kept is None or kept[0] != version:
+            kept = _PARSED[str(path)] = (version, mujoco.MjSpec.from_file(str(path)))
+        return kept[1].copy()
 
 
 def _apply_drag(model: mujoco.MjModel, params: VehicleParams) -> None:

@@ -26,6 +26,7 @@ constant acceleration over the step.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -115,8 +116,10 @@ def limited_filter_advance(x1, x2, u, a11, a12, a21, a22, b1, b2, a_max, rate, a
     return x1 + rate * dt, x2 + acceleration * dt
 
 
+@functools.lru_cache(maxsize=64)
 def command_filter_coefficients(gains: CommandFilterGains, dt: float) -> tuple[float, ...]:
-    """(a11, a12, a21, a22, b1, b2, 1/dt) of the discretized filter, the constants of the two functions above."""
+    """(a11, a12, a21, a22, b1, b2, 1/dt) of the discretized filter, the constants of the two functions
+    above (kept for the last few (gains, dt): every flight of a sweep builds its controller with them)."""
     wn, zeta = gains.natural_frequency, gains.damping
     a = np.array([[0.0, 1.0], [-wn * wn, -2.0 * zeta * wn]])
     b = np.array([[0.0], [wn * wn]])

@@ -148,28 +148,37 @@ def _applied(a, out):
 
 _MODELS: OrderedDict[tuple, tuple[mujoco.MjModel, VehicleParams]] = OrderedDict()
 _MODELS_KEPT = 8
+_BUILT_ONCE: OrderedDict[tuple, None] = OrderedDict()  # vehicles compiled once and not kept (yet)
+_BUILT_ONCE_KEPT = 64
 _MODELS_LOCK = threading.Lock()  # a sweep's threads fly at once (quadctl.montecarlo)
 
 
 def compiled_model(variant: str, params: VehicleParams | None, timestep: float) -> tuple[mujoco.MjModel, VehicleParams]:
-    """:func:`quadctl.model.build_model`'s (model, params read back), the model a copy of its own: the
-    last few vehicles' compiled models are kept (per version of the model file), since compiling one
-    costs more than a short flight's physics and a session flies the same vehicle again and again
-    (controllers compared, a figure's flights); a Monte Carlo draw of a new vehicle compiles its own."""
+    """:func:`quadctl.model.build_model`'s (model, params read back), without pictures (a plant renders
+    nothing), the model a copy of its own. A vehicle compiled a second time is kept, with the last few
+    (per version of the model file), and copied from then on, since compiling one costs more than a
+    short flight's physics and a session flies the same vehicle again and again (controllers compared,
+    a figure's flights, a sweep's controllers on one sample); a vehicle flown once (a Monte Carlo
+    draw) compiles its own and is handed over as it is, no copy kept."""
     path = model_path(variant, params.name) if params is not None else model_path(variant)
     key = (variant, str(path), path.stat().st_mtime_ns, params, float(timestep))
     with _MODELS_LOCK:
         built = _MODELS.get(key)
         if built is not None:
             _MODELS.move_to_end(key)
-    if built is None:
-        built = build_model(variant, params=params, timestep=timestep)  # outside the lock: threads compile at once
-        with _MODELS_LOCK:
+    if built is not None:
+        return copy.copy(built[0]), built[1]
+    built = build_model(variant, params=params, timestep=timestep, pictures=False)  # outside the lock: threads compile at once
+    with _MODELS_LOCK:
+        if _BUILT_ONCE.pop(key, 0) is None:  # the second time: kept
             _MODELS[key] = built
             while len(_MODELS) > _MODELS_KEPT:
                 _MODELS.popitem(last=False)
-    model, read = built
-    return copy.copy(model), read
+            return copy.copy(built[0]), built[1]
+        _BUILT_ONCE[key] = None
+        while len(_BUILT_ONCE) > _BUILT_ONCE_KEPT:
+            _BUILT_ONCE.popitem(last=False)
+    return built
 
 
 #: How disturbances reach MuJoCo (module docstring).
