@@ -85,6 +85,23 @@ def check_flight_draws(*, inertia_variation: object = 0.0, mass_variation: objec
             tuple(float(v) for v in offset))  # fmt: skip
 
 
+def check_num_envs(num_envs: object, vehicle_bytes: int, parameter: str = "num_envs") -> int:
+    """The vehicles of a vector environment: an integer in [1, MAX_FLIGHT_BYTES / one vehicle's state]
+    (its memory, N x ``vehicle_bytes``, is known before the first step)."""
+    limit = max(1, MAX_FLIGHT_BYTES // max(1, int(vehicle_bytes)))
+    ok = isinstance(num_envs, numbers.Integral) and not isinstance(num_envs, bool) and 1 <= int(num_envs) <= limit
+    require(ok, parameter, f"an integer in [1, {limit:,}] ({MAX_FLIGHT_BYTES // 2**30} GiB / {int(vehicle_bytes):,} bytes a vehicle)", num_envs)
+    return int(num_envs)  # type: ignore[arg-type]
+
+
+def check_threads(threads: object, num_envs: int, parameter: str = "threads") -> int:
+    """Threads of a vector environment: an integer in [1, min(num_envs, WORKERS_PER_CORE x the usable cores)]."""
+    limit = max(1, min(int(num_envs), WORKERS_PER_CORE * usable_cores()))
+    ok = isinstance(threads, numbers.Integral) and not isinstance(threads, bool) and 1 <= int(threads) <= limit
+    require(ok, parameter, f"an integer in [1, {limit}] (at most one per sub-environment, {WORKERS_PER_CORE} per usable core)", threads)
+    return int(threads)  # type: ignore[arg-type]
+
+
 def usable_cores() -> int:
     """The cores this process may run on (its affinity mask; every core where there is none)."""
     try:

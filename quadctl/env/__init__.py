@@ -7,7 +7,9 @@ the model, vehicle draw, disturbances, control step and divergence limits of ``q
 (:mod:`quadctl.env.task`, :mod:`quadctl.env.physics`). ``quadctl.env.policy(name)`` flies a registered
 controller through it, ``quadctl.env.record_episode(env, policy)`` stores any policy's episode as a
 ``FlightResult`` (:mod:`quadctl.env.policies`). Gymnasium: ``gymnasium.make("quadctl/Track-v0",
-scenario="2")`` (registered when this package is imported; :mod:`quadctl.env.gym`). A live flight in
+scenario="2")`` (registered when this package is imported; :mod:`quadctl.env.gym`), and N of it stepped
+in one compiled call: ``gymnasium.make_vec("quadctl/Track-v0", num_envs=N,
+vectorization_mode="vector_entry_point")`` (:mod:`quadctl.env.vector`). A live flight in
 dm_control's viewer: ``quadctl view`` (:mod:`quadctl.env.viewer`).
 """
 
@@ -28,7 +30,8 @@ def _register_gym() -> None:
         return
 
     if GYM_ID not in gymnasium.registry:
-        gymnasium.register(id=GYM_ID, entry_point="quadctl.env.gym:TrackEnv", disable_env_checker=False)
+        gymnasium.register(id=GYM_ID, entry_point="quadctl.env.gym:TrackEnv", vector_entry_point="quadctl.env.vector:make_vector",
+                           disable_env_checker=False)  # fmt: skip
 
 
 _register_gym()

@@ -24,10 +24,12 @@ from typing import Any
 import numpy as np
 
 from quadctl.env.physics import QuadrotorPhysics
-from quadctl.env.task import TrackingEnvironment, load, vehicle_physics
+from quadctl.env.levels import load
+from quadctl.env.task import TrackingEnvironment, normalized_action, vehicle_physics
 from quadctl.bounds import check_seed
 from quadctl.errors import ConfigError, require
 from quadctl.extras import require_extra
+from quadctl.spec import FlightSpec
 
 gymnasium = require_extra("gymnasium", "gym", "quadctl.env.gym (quadctl/Track-v0)")
 from gymnasium import spaces  # noqa: E402  after the extra's check
@@ -35,12 +37,31 @@ from gymnasium import spaces  # noqa: E402  after the extra's check
 SEED_RANGE = 2**31  # vehicle seeds drawn by reset() lie in [0, 2**31)
 
 
+#: Keywords of :func:`quadctl.env.load` beside the flight's own (the :class:`~quadctl.FlightSpec` fields).
+ENV_OPTIONS = ("action", "inner", "preview", "reward", "legacy_step")
+
+
+def env_spec(scenario: Any, seed: int | None, load_kwargs: dict[str, Any]) -> tuple[FlightSpec, dict[str, Any]]:
+    """(the flight's spec, the environment's own options) of an environment's keywords: ``scenario`` a
+    scenario with the spec's fields among ``load_kwargs``, or a :class:`~quadctl.FlightSpec` alone;
+    ``seed`` (None: the spec's) replaces the spec's seed."""
+    kwargs = dict(load_kwargs)
+    options = {key: kwargs.pop(key) for key in ENV_OPTIONS if key in kwargs}
+    if isinstance(scenario, FlightSpec):
+        if kwargs:
+            raise ConfigError(f"a FlightSpec comes alone, got also {', '.join(sorted(kwargs))}: change a field with spec.replace(...)")
+        spec = scenario if seed is None else scenario.replace(seed=seed)
+    else:
+        spec = FlightSpec(scenario=scenario, **kwargs) if seed is None else FlightSpec(scenario=scenario, seed=seed, **kwargs)
+    return spec, options
+
+
 class TrackEnv(gymnasium.Env):
     """quadctl's tracking task as a ``gymnasium.Env`` (keyword arguments: those of :func:`quadctl.env.load`)."""
 
     metadata = {"render_modes": []}
 
-    def __init__(self, scenario: Any = "2", *, seed: int = 0, randomize_vehicle: bool = True, normalize_actions: bool = False,
+    def __init__(self, scenario: Any = "2", *, seed: int | None = None, randomize_vehicle: bool = True, normalize_actions: bool = False,
                  render_mode: str | None = None, **load_kwargs: Any) -> None:  # fmt: skip
         require(render_mode is None, "render_mode", "None (this environment renders through quadctl.video or quadctl view)", render_mode)
         for key in ("flat_observation",):
@@ -50,8 +71,9 @@ class TrackEnv(gymnasium.Env):
         self.randomize_vehicle = bool(randomize_vehicle)
         self.normalize_actions = bool(normalize_actions)
         self._scenario, self._load_kwargs = scenario, dict(load_kwargs)
-        self.dm_env: TrackingEnvironment = load(scenario, seed=seed, **load_kwargs)
-        self.vehicle_seed = int(seed)
+        spec, options = env_spec(scenario, seed, load_kwargs)
+        self.dm_env: TrackingEnvironment = load(spec, **options)
+        self.vehicle_seed = int(spec.seed)
         task = self.dm_env.task
         self.task = task
         lower, upper = self.dm_env.physics.limits
@@ -83,7 +105,11 @@ class TrackEnv(gymnasium.Env):
             raise ConfigError("step() needs a running episode: call reset() first (and again after terminated or truncated)")
         a = np.asarray(action, dtype=np.float64)
         if self.normalize_actions:
-            a = self._mid + self._half * np.clip(a, -1.0, 1.0)
+            if a.shape != (4,):
+                raise ConfigError(f"action must be 4 values, got shape {a.shape}")
+            u = np.empty(4)
+            normalized_action(a, self._mid, self._half, u)  # the vector environment's kernel
+            a = u
         ts = self.dm_env.step(a)
         last = ts.last()
         terminated = bool(last and ts.discount == 0.0)
@@ -128,4 +154,4 @@ class TrackEnv(gymnasium.Env):
         return self.dm_env.physics
 
 
-__all__ = ["TrackEnv", "SEED_RANGE"]
+__all__ = ["TrackEnv", "SEED_RANGE", "ENV_OPTIONS", "env_spec"]

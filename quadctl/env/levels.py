@@ -19,7 +19,6 @@ from quadctl.controllers.inner import INNER, INNER_PARAMS, LEVELS, InnerLoopGain
 from quadctl.env.task import TrackingEnvironment, TrackingTask
 from quadctl.env.task import load as load_wrench
 from quadctl.errors import ConfigError
-from quadctl.plant.mujoco_plant import mujoco_measure
 from quadctl.state import REFERENCE
 
 
@@ -45,7 +44,7 @@ class LevelTask(TrackingTask):
         a = np.asarray(action, dtype=np.float64)
         if a.shape != (4,):
             raise ConfigError(f"action must be 4 values at the {self.level} level ({_NAMES[self.level]}), got shape {a.shape}")
-        mujoco_measure(physics._pose, physics._twist, self._s)
+        physics.measure(self._s)
         self._u[:] = a
         if self.level == "rates":
             complete_rates(self._inner_mem, 0, self._inner_par, 0, self._s, self._u)

@@ -31,13 +31,17 @@ import warnings
 
 import mujoco
 import numpy as np
+from numba import carray, types
+from numba.extending import intrinsic
+
 from quadctl.njit import njit
 
 from quadctl.errors import ConfigError, SimulationError, UnknownNameError
-from quadctl.frames import euler_to_quat, quat_to_euler
+from quadctl.frames import body_rates_from_euler_rates, euler_to_quat, quat_to_euler
 from quadctl.model import PAPER_TIMESTEP, build_model
 from quadctl.params import VEHICLE_BODY, VehicleParams, params_from_model
-from quadctl.plant.mujoco_plant import WRENCHES, mujoco_measure, reset_code, reset_error, write_body_wrench, write_wrench_at
+from quadctl.plant.analytic import Eq6Plant, _eq6_disturb, _eq6_physics
+from quadctl.plant.mujoco_plant import _BAD, MJ_STEP, WRENCHES, mujoco_measure, reset_code, reset_error, write_body_wrench, write_wrench_at
 
 with warnings.catch_warnings():
     # dm_control picks its OpenGL backend when first imported; without a display its glfw probe
@@ -50,6 +54,7 @@ with warnings.catch_warnings():
 _mj_step = mujoco.mj_step
 _mj_step1 = mujoco.mj_step1
 _NO_TABLE = np.zeros((0, 6))
+_NWARN = int(mujoco.mjtWarning.mjNWARNING)  # the counters of data.warning
 
 
 @njit(cache=True)
@@ -66,6 +71,88 @@ def _write_row(table, row, scale, pose, wrench, xfrc):
     else:
         write_wrench_at(d, scale, pose, wrench)
     return row + 1
+
+
+#: The slots of a vehicle's address row (:func:`mujoco_addresses`): what the compiled step reaches in
+#: its ``MjModel`` and ``MjData`` without Python.
+ADDRESS_SLOTS = ("model", "data", "pose", "twist", "wrench", "ctrl", "force", "warnings")
+_MODEL, _DATA, _POSE, _TWIST, _WRENCH, _CTRL, _FORCE, _WARN = range(len(ADDRESS_SLOTS))
+
+
+@intrinsic
+def _float64_at(typingctx, address):  # noqa: ANN001 - numba's intrinsic signature
+    """The float64 pointer at an integer address (an array of MjData, read and written in place)."""
+    sig = types.CPointer(types.float64)(types.int64)
+
+    def codegen(context, builder, signature, args):  # noqa: ANN001
+        return builder.inttoptr(args[0], context.get_value_type(types.CPointer(types.float64)))
+
+    return sig, codegen
+
+
+@intrinsic
+def _int32_at(typingctx, address):  # noqa: ANN001 - numba's intrinsic signature
+    """The int32 pointer at an integer address (MjData's warning counters)."""
+    sig = types.CPointer(types.int32)(types.int64)
+
+    def codegen(context, builder, signature, args):  # noqa: ANN001
+        return builder.inttoptr(args[0], context.get_value_type(types.CPointer(types.int32)))
+
+    return sig, codegen
+
+
+def mujoco_addresses(model: mujoco.MjModel, data: mujoco.MjData, pose: np.ndarray, twist: np.ndarray, wrench: np.ndarray) -> np.ndarray:
+    """The :data:`ADDRESS_SLOTS` of one vehicle (int64): its model and data, the free joint's pose and
+    twist, the disturbance wrench (``xfrc_applied`` row or ``qfrc_applied`` slice), ``ctrl``,
+    ``actuator_force`` and the first warning counter (``data.warning.number``, strided)."""
+    number = data.warning.number
+    if number.strides[0] != _WARNING_STRIDE * 4 or not all(v.flags.c_contiguous for v in (pose, twist, wrench, data.ctrl, data.actuator_force)):
+        raise AssertionError("MjData's layout is not the one the compiled step reads")  # a MuJoCo build this module does not know
+    views = (pose, twist, wrench, data.ctrl, data.actuator_force, number)
+    return np.array([model._address, data._address, *(v.ctypes.data for v in views)], dtype=np.int64)
+
+
+_WARNING_STRIDE = 2  # mjWarningStat is (lastinfo, number): int32 counters 2 apart
+
+
+@njit(cache=True, nogil=True)
+def mujoco_substeps(addresses, table, row, nstep, scale, xfrc, clock, mj_step):
+    """``nstep`` physics steps of the vehicle at ``addresses`` (:func:`mujoco_addresses`), each as a
+    flight's: the next disturbance row written (:func:`_write_row`), MuJoCo's ``mj_step`` (the shared
+    library's, as the compiled flight calls it), the clock advanced, the plant's reset check (the
+    warning counters ``reset_code`` reads). (next row, 0 or the reset code of the step that failed)."""
+    pose = carray(_float64_at(addresses[_POSE]), 7)
+    wrench = carray(_float64_at(addresses[_WRENCH]), 6)
+    warn = carray(_int32_at(addresses[_WARN]), _WARNING_STRIDE * _NWARN)
+    for _ in range(nstep):
+        row = _write_row(table, row, scale, pose, wrench, xfrc)
+        mj_step(addresses[_MODEL], addresses[_DATA])
+        clock[0] += 1.0
+        for i in range(len(_BAD)):
+            if warn[_WARNING_STRIDE * _BAD[i]] > 0:
+                return row, i + 1
+    return row, 0
+
+
+@njit(cache=True, nogil=True)
+def eq6_substeps(arrays, table, row, nstep, pose, twist):
+    """``nstep`` RK4 steps of eq. (6) on the :class:`~quadctl.plant.analytic.Eq6Plant` arrays, each as a
+    flight's: the next disturbance row held (the plant's ``_eq6_disturb``; the last held past the
+    table's end), then the plant's ``_eq6_physics``. ``pose``/``twist`` (7 and 6, or empty) receive
+    the state as a free joint's (position, quaternion; world velocity, body rates) for renderers.
+    The next row."""
+    for _ in range(nstep):
+        if table.shape[0] > 0:
+            _eq6_disturb(arrays, table[row] if row < table.shape[0] else table[table.shape[0] - 1])
+            row += 1
+        _eq6_physics(arrays, None)
+    if pose.shape[0] == 7:
+        x = arrays[0]
+        pose[0], pose[1], pose[2] = x[0], x[1], x[2]
+        pose[3], pose[4], pose[5], pose[6] = euler_to_quat(x[3], x[4], x[5])
+        twist[0], twist[1], twist[2] = x[6], x[7], x[8]
+        twist[3], twist[4], twist[5] = body_rates_from_euler_rates(x[3], x[4], x[9], x[10], x[11])
+    return row
 
 
 class QuadrotorPhysics(dm_mujoco.Physics):
@@ -99,7 +186,6 @@ class QuadrotorPhysics(dm_mujoco.Physics):
         q, v = int(model.jnt_qposadr[joint]), int(model.jnt_dofadr[joint])
         self._qadr, self._vadr = q, v
         # Views into MjData stay valid for its lifetime: fetched once, as MujocoPlant does.
-        # Views into MjData stay valid for its lifetime: fetched once, as MujocoPlant does.
         self._pose = data.qpos[q : q + 7]  # (x, y, z, qw, qx, qy, qz)
         self._twist = data.qvel[v : v + 6]  # (vx, vy, vz, p, q, r)
         xfrc = self.wrench == "xfrc"
@@ -117,6 +203,7 @@ class QuadrotorPhysics(dm_mujoco.Physics):
         self._upper = np.ascontiguousarray(model.actuator_ctrlrange[:, 1], dtype=float)
         self._dist: np.ndarray = _NO_TABLE
         self._row = 0
+        self._addresses = mujoco_addresses(model, data, self._pose, self._twist, self._wrench)
         self.failure: SimulationError | None = None
 
     # --- episode ---------------------------------------------------------------------------------
@@ -151,17 +238,22 @@ class QuadrotorPhysics(dm_mujoco.Physics):
         MuJoCo resetting itself (a NaN or blow-up) stops the steps and sets :attr:`failure`."""
         if self.failure is not None:
             return
-        m, d, table, scale, pose, wrench, xfrc, warn = self._m, self._d, self._dist, self._scale, self._pose, self._wrench, self._xfrc, self._warn
-        for _ in range(nstep):
-            self._row = _write_row(table, self._row, scale, pose, wrench, xfrc)
-            _mj_step(m, d)
-            self._clock[0] += 1.0
-            code = reset_code(warn)  # the plant's own check: MuJoCo reset itself
-            if code:
-                self.failure = reset_error(code, float(self._clock[0] - 1.0) * self._dt)
-                return
+        if MJ_STEP is not None:  # the compiled core the vector environment steps too
+            self._row, code = mujoco_substeps(self._addresses, self._dist, self._row, nstep, self._scale, self._xfrc, self._clock, MJ_STEP)
+        else:  # no shared library to call from numba: the same steps through the Python bindings
+            code = 0
+            for _ in range(nstep):
+                self._row = _write_row(self._dist, self._row, self._scale, self._pose, self._wrench, self._xfrc)
+                _mj_step(self._m, self._d)
+                self._clock[0] += 1.0
+                code = reset_code(self._warn)
+                if code:
+                    break
+        if code:  # the plant's own check: MuJoCo reset itself
+            self.failure = reset_error(code, float(self._clock[0] - 1.0) * self._dt)
+            return
         if self.legacy_step:  # dm_control's default: mjData's derived position/velocity fields in sync, for renderers
-            _mj_step1(m, d)
+            _mj_step1(self._m, self._d)
 
     # --- named read-outs -------------------------------------------------------------------------
     @property
@@ -193,6 +285,10 @@ class QuadrotorPhysics(dm_mujoco.Physics):
         """(dphi, dtheta, dpsi) through the inverse of eq. (2), rad/s."""
         return self.state()[9:12]
 
+    def measure(self, s: np.ndarray) -> None:
+        """The measured :class:`quadctl.state.State` into ``s``, as a flight's plant reads it."""
+        mujoco_measure(self._pose, self._twist, s)
+
     def state(self) -> np.ndarray:
         """The 12 values of :class:`quadctl.state.State` (x, y, z, phi, theta, psi, vx, vy, vz, dphi,
         dtheta, dpsi), read by the same compiled ``mujoco_measure`` as a flight."""
@@ -219,4 +315,61 @@ class QuadrotorPhysics(dm_mujoco.Physics):
         return int(self._clock[0])
 
 
-__all__ = ["QuadrotorPhysics"]
+class Eq6Physics(QuadrotorPhysics):
+    """The ``analytic`` plant (eq. (6), RK4; :class:`quadctl.plant.analytic.Eq6Plant`) behind the same
+    physics: the plant's own arrays and kernels step the vehicle (:func:`eq6_substeps`), each physics
+    step holding the next disturbance row as a flight's ``_eq6_disturb`` holds it; the MuJoCo model of
+    the same vehicle only carries the state (written into ``qpos``/``qvel`` after every step) for
+    dm_control's specs and renderers. The command is clamped to the vehicle's eq. (76) limits and
+    applied exactly (``applied_inputs`` is the clamped command), as a flight of ``--plant analytic``."""
+
+    wrench = "eq6"
+    _eq6: Eq6Plant | None = None
+
+    @classmethod
+    def for_vehicle(cls, vehicle: VehicleParams | None = None, *, timestep: float = PAPER_TIMESTEP, wrench: str = "eq6") -> Eq6Physics:
+        model, read = build_model("body", params=vehicle, timestep=timestep)
+        physics = cls.from_model(dm_core.MjModel(model))
+        physics._eq6 = Eq6Plant(vehicle if vehicle is not None else read, timestep=float(model.opt.timestep))
+        physics._bind()
+        return physics
+
+    def _bind(self) -> None:
+        super()._bind()
+        plant = self._eq6
+        if plant is None:  # from_model binds before for_vehicle has built the plant
+            return
+        self.params = plant.params
+        self._state = plant.x
+        self._ctrl = self._force = plant.u  # eq. (6) applies the clamped command exactly
+        self._clock = plant._clock
+        self._lower = np.array(plant.params.limits.lower(), dtype=float)
+        self._upper = np.array(plant.params.limits.upper(), dtype=float)
+
+    def reset(self, keyframe_id=None):  # noqa: ANN001 - dm_control's signature
+        super().reset(keyframe_id)
+        self._eq6.reset()
+
+    def set_pose(self, position=(0.0, 0.0, 0.0), euler=(0.0, 0.0, 0.0)) -> None:
+        self._eq6.reset(position=position, euler=euler)
+        super().set_pose(position, euler)
+
+    def step(self, nstep: int = 1) -> None:
+        self._row = eq6_substeps(self._eq6._arrays, self._dist, self._row, nstep, self._pose, self._twist)
+        if self.legacy_step:
+            _mj_step1(self._m, self._d)
+
+    def measure(self, s: np.ndarray) -> None:
+        s[:] = self._state
+
+    def state(self) -> np.ndarray:
+        return self._state.copy()
+
+    def euler(self) -> np.ndarray:
+        return self._state[3:6].copy()
+
+    def velocity(self) -> np.ndarray:
+        return self._state[6:9].copy()
+
+
+__all__ = ["QuadrotorPhysics", "Eq6Physics", "mujoco_substeps", "eq6_substeps", "mujoco_addresses"]

@@ -54,7 +54,8 @@ from dm_env import specs
 from quadctl.njit import njit
 
 from quadctl.errors import ConfigError, UnknownNameError, require
-from quadctl.env.physics import QuadrotorPhysics
+from quadctl.env.physics import Eq6Physics, QuadrotorPhysics
+from quadctl.frames import body_rates_from_euler_rates, euler_to_quat
 from quadctl.flight.record import divergence_code, failure_dict, failure_of
 from quadctl.model import PAPER_TIMESTEP
 from quadctl.plant.base import clamp_command, nan_command_error
@@ -66,7 +67,7 @@ from quadctl.stages.base import EnvironmentStage, FlightContext
 from quadctl.state import Reference
 
 #: Plants an environment flies: name -> how disturbances reach MuJoCo (QuadrotorPhysics.wrench).
-PLANTS = {"mujoco": "xfrc", "mujoco-generalized": "generalized"}
+PLANTS = {"mujoco": "xfrc", "mujoco-generalized": "generalized", "analytic": "eq6"}
 
 #: Default preview times of ``reference_preview``, s after t_k (each rounded to the control grid).
 PREVIEW = (0.1, 0.25, 0.5, 1.0)
@@ -127,36 +128,51 @@ _STARTS = (0, 3, 6, 7, 10, 14, 17, 20, 23, 26, 30, 42)  # where each observation
 _PREVIEW_AT = 42  # obs[42:] = preview rows, then time
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _wrap(a):
     return (a + math.pi) % (2.0 * math.pi) - math.pi  # quadctl.frames.wrap_angle
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def observe(pose, twist, force, refs, k, ahead, w, obs):
-    """One step's read-out: the measured State (``mujoco_measure``, as a flight), the observation into
-    ``obs`` (layout of :data:`OBSERVATIONS`), the reward (module doc) and the flight's divergence code
-    of the state against the reference at t_k (0 at the scenario's end, where a flight checks
-    nothing). ``w``: the actuators' upper limits (4), the inputs applied one step before (4, updated
-    to these), the constants (``cfg``)."""
+    """One step's read-out on a MuJoCo vehicle: the measured State (``mujoco_measure``, as a flight)
+    and :func:`observe_state` of it, with the free joint's quaternion and body rates."""
     s = np.empty(12)
-    upper, prev, cfg = w[0:4], w[4:8], w[8:]
     mujoco_measure(pose, twist, s)
-    r = refs[k]
-    obs[0], obs[1], obs[2] = s[0] - r[0], s[1] - r[1], s[2] - r[2]
-    obs[3], obs[4], obs[5] = s[6] - r[3], s[7] - r[4], s[8] - r[5]
-    obs[6] = _wrap(s[5] - r[9])
+    return observe_state(s, pose[3], pose[4], pose[5], pose[6], twist[3], twist[4], twist[5], force, refs, k, ahead, w, obs)
+
+
+@njit(cache=True, nogil=True)
+def observe_eq6(x, u, refs, k, ahead, w, obs):
+    """One step's read-out on eq. (6): the state is the measured State (a flight's ``_eq6_measure``),
+    its quaternion and body rates through eq. (2); the applied inputs are the clamped command."""
+    qw, qx, qy, qz = euler_to_quat(x[3], x[4], x[5])
+    p, q, r = body_rates_from_euler_rates(x[3], x[4], x[9], x[10], x[11])
+    return observe_state(x.copy(), qw, qx, qy, qz, p, q, r, u, refs, k, ahead, w, obs)
+
+
+@njit(cache=True, nogil=True)
+def observe_state(s, qw, qx, qy, qz, p, q, r, force, refs, k, ahead, w, obs):
+    """The observation of measured state ``s`` into ``obs`` (layout of :data:`OBSERVATIONS`), the
+    reward (module doc) and the flight's divergence code of the state against the reference at t_k
+    (0 at the scenario's end, where a flight checks nothing). ``w``: the actuators' upper limits (4),
+    the inputs applied one step before (4, updated to these), the constants (``cfg``)."""
+    upper, prev, cfg = w[0:4], w[4:8], w[8:]
+    r_k = refs[k]
+    obs[0], obs[1], obs[2] = s[0] - r_k[0], s[1] - r_k[1], s[2] - r_k[2]
+    obs[3], obs[4], obs[5] = s[6] - r_k[3], s[7] - r_k[4], s[8] - r_k[5]
+    obs[6] = _wrap(s[5] - r_k[9])
     for i in range(3):
         obs[7 + i] = s[i]  # position
         obs[14 + i] = s[3 + i]  # euler
         obs[17 + i] = s[6 + i]  # velocity
-        obs[20 + i] = twist[3 + i]  # body rates
         obs[23 + i] = s[9 + i]  # euler rates
+    obs[10], obs[11], obs[12], obs[13] = qw, qx, qy, qz  # quaternion
+    obs[20], obs[21], obs[22] = p, q, r  # body rates
     for i in range(4):
-        obs[10 + i] = pose[3 + i]  # quaternion
         obs[26 + i] = force[i]  # applied
     for i in range(12):
-        obs[30 + i] = r[i]
+        obs[30 + i] = r_k[i]
     j = _PREVIEW_AT
     for i in range(ahead.shape[0]):
         rp = refs[k + ahead[i]]
@@ -181,11 +197,11 @@ def observe(pose, twist, force, refs, k, ahead, w, obs):
         prev[i] = force[i]
     code = 0
     if k < cfg[_N]:
-        code = divergence_code(s, r, cfg[_MAX_ERR], cfg[_MAX_TILT])
+        code = divergence_code(s, r_k, cfg[_MAX_ERR], cfg[_MAX_TILT])
     return code, reward
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def actuate(action, lower, upper, clamped, ctrl):
     """eq. (76): the action clamped to the actuators' limits and held in ``ctrl``; 0, or the channel
     (1..4) of the first NaN (then nothing is written)."""
@@ -194,6 +210,14 @@ def actuate(action, lower, upper, clamped, ctrl):
         for i in range(4):
             ctrl[i] = clamped[i]
     return channel
+
+
+@njit(cache=True, nogil=True)
+def normalized_action(action, mid, half, out):
+    """A normalised action in [-1, 1] (clipped to it) mapped affinely onto the limits: mid + half a."""
+    for i in range(4):
+        a = action[i]
+        out[i] = mid[i] + half[i] * (-1.0 if a < -1.0 else (1.0 if a > 1.0 else a))
 
 
 class TrackingTask(control.Task):
@@ -301,8 +325,11 @@ class TrackingTask(control.Task):
 
     def _observe(self, physics: QuadrotorPhysics) -> None:
         self._obs = np.empty(self.observation_size)  # a new array each step: observations are never overwritten
-        self._code, self._reward = observe(physics._pose, physics._twist, physics._force, self.references, self._k, self.ahead, self._work,
-                                           self._obs)  # fmt: skip
+        if physics.wrench == "eq6":
+            self._code, self._reward = observe_eq6(physics._state, physics._force, self.references, self._k, self.ahead, self._work, self._obs)
+        else:
+            self._code, self._reward = observe(physics._pose, physics._twist, physics._force, self.references, self._k, self.ahead, self._work,
+                                               self._obs)  # fmt: skip
 
     def get_observation(self, physics: QuadrotorPhysics) -> collections.OrderedDict:
         o = self._obs  # the layout of _observation_layout, written out: the step's largest Python cost
@@ -472,6 +499,8 @@ def vehicle_physics(*, seed: int, inertia_variation: float, mass_variation: floa
     """(physics, vehicle, nominal): the ``vehicle`` (quadctl.vehicles) ``quadctl fly`` draws from ``seed`` and its physics."""
     nominal = nominal_params(vehicle)
     vehicle = vehicle_for_flight(nominal, inertia_variation=inertia_variation, mass_variation=mass_variation, seed=int(seed))
+    if wrench == "eq6":
+        return Eq6Physics.for_vehicle(vehicle, timestep=physics_dt), vehicle, nominal
     return QuadrotorPhysics.for_vehicle(vehicle, timestep=physics_dt, wrench=wrench), vehicle, nominal
 
 
@@ -484,4 +513,16 @@ class TrackingEnvironment(control.Environment):
         self.vehicle, self.nominal, self.options = vehicle, nominal, dict(options)
 
 
-__all__ = ["load", "vehicle_physics", "TrackingEnvironment", "TrackingTask", "Reward", "OBSERVATIONS", "PREVIEW", "observe", "actuate"]
+__all__ = [
+    "load",
+    "vehicle_physics",
+    "TrackingEnvironment",
+    "TrackingTask",
+    "Reward",
+    "OBSERVATIONS",
+    "PREVIEW",
+    "observe",
+    "observe_eq6",
+    "observe_state",
+    "actuate",
+]

@@ -360,8 +360,18 @@ def test_reward_kernel_is_rewards_tolerance_at_every_step():
         dict(start="reference", seed=3, mass_variation=0.1),
         dict(physics_dt=0.0045, control_dt=0.009, disturbance_scale=1.3, disturbance_time_shift=0.5, start_offset=(0.1, -0.1, 0.2, 0.05, 0.0, 0.3)),
         dict(plant="mujoco-generalized", physics_dt=0.0045, control_dt=0.009),
+        dict(plant="analytic"),
+        dict(plant="analytic", physics_dt=0.0045, control_dt=0.009, start="reference", seed=3, disturbance_scale=1.3),
     ],
-    ids=["paper-timing", "control-2x-physics", "reference-start-mass", "physics-half-disturbances-offset", "generalized-wrench"],
+    ids=[
+        "paper-timing",
+        "control-2x-physics",
+        "reference-start-mass",
+        "physics-half-disturbances-offset",
+        "generalized-wrench",
+        "eq6",
+        "eq6-physics-half-reference-start",
+    ],  # fmt: skip
 )
 def test_policy_flies_the_flight_of_fly(controller, kwargs):
     episode, flight = fly_both(controller, **kwargs)
@@ -387,7 +397,7 @@ def test_environment_stages_and_duration_are_the_flights():
 
     with pytest.raises(ConfigError, match="^stages of quadctl.env must be environment stages"):
         qe.load(TINY, stages=[SensorNoise(position=0.01)])
-    with pytest.raises(UnknownNameError, match="^unknown plant 'rotors'; valid: mujoco, mujoco-generalized$"):
+    with pytest.raises(UnknownNameError, match="^unknown plant 'rotors'; valid: mujoco, mujoco-generalized, analytic$"):
         qe.load(TINY, plant="rotors")
 
 
