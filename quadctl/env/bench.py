@@ -1,6 +1,7 @@
 """Cost of an environment step beside MuJoCo's, dm_control's and a flight's, measured in one run.
 
     python -m quadctl.env.bench [--repeats 5] [--scenario 2] [--json]
+    python -m quadctl.env.bench --vector [--repeats 3] [--threads 2] [--json]     (or: quadctl bench --env)
 
 Per step, in this process's CPU time (``time.process_time``: other processes on the shared cores do
 not count), each the median of ``repeats`` rounds, the rounds interleaved so that every row sees the
@@ -22,6 +23,15 @@ untimed warm-up of each:
 The wrapper's own overhead is ``env.step`` minus ``Physics.step``: what quadctl.env adds to the
 dm_control physics step it stands on; the target is to keep it under ``Physics.step``'s own overhead
 (``Physics.step`` minus ``mj_step``).
+
+``--vector`` (:func:`measure_vector`) measures env-steps per second of the vector environment
+(:mod:`quadctl.env.vector`) for N = 1, 8, 64, 512 on both plants (MuJoCo and eq. (6)), serial and on
+``--threads`` threads, beside Gymnasium's ``SyncVectorEnv`` (N = 8) and ``AsyncVectorEnv`` (N = 2)
+over the single environment and the bare ``mj_step`` Python loop (each of ``repeats`` rounds times
+several loops; the least is kept), all in one run, a hover action held. Each row's cost per env-step
+is its wall time over its env-steps; the ratio is that cost over the least bare ``mj_step`` (one
+env-step is one physics step at the paper's timing). Wall time, since threads share the work: on a
+shared machine, read the ratios, not the absolute numbers.
 """
 
 from __future__ import annotations
@@ -31,6 +41,7 @@ import json
 import statistics
 import time
 from collections.abc import Callable
+from typing import Any
 
 import mujoco
 import numpy as np
@@ -145,14 +156,130 @@ def format_table(us: dict[str, float]) -> str:
     return "\n".join(lines)
 
 
+VECTOR_SIZES = (1, 8, 64, 512)
+
+
+def _wall_per_env_step(fn: Callable[[], int]) -> float:
+    began = time.perf_counter()
+    steps = fn()
+    return (time.perf_counter() - began) / steps * 1e6
+
+
+def measure_vector(*, scenario: str = "2", repeats: int = 3, threads: int = 2, sizes: tuple[int, ...] = VECTOR_SIZES,
+                   env_steps: int = 200_000, sync_envs: int = 8, async_envs: int = 2) -> dict[str, float]:  # fmt: skip
+    """µs per env-step (wall) of each row (module doc, ``--vector``): the least of ``repeats`` rounds,
+    each of about ``env_steps`` env-steps (at least 20 vector steps)."""
+    import gymnasium
+
+    import quadctl.env as qe
+    from quadctl.bounds import usable_cores
+    from quadctl.runner import nominal_params
+
+    hover = nominal_params().hover_thrust
+    model, _ = build_model("body")
+    data = mujoco.MjData(model)
+    bare_steps = max(20_000, env_steps // 4)
+
+    def bare() -> int:
+        mujoco.mj_resetData(model, data)
+        data.ctrl[:] = (hover, 0.0, 0.0, 0.0)
+        step, m, d = mujoco.mj_step, model, data
+        for _ in range(bare_steps):
+            step(m, d)
+        return bare_steps
+
+    def vector_row(plant: str, n: int, workers: int) -> Callable[[], int]:
+        venv = gymnasium.make_vec(qe.GYM_ID, num_envs=n, vectorization_mode="vector_entry_point", scenario=scenario, plant=plant,
+                                  threads=min(workers, n))  # fmt: skip
+        venv.reset(seed=0)
+        actions = np.tile([hover, 0.0, 0.0, 0.0], (n, 1))
+        count = max(20, env_steps // n)
+
+        def run() -> int:
+            step = venv.step
+            for _ in range(count):
+                step(actions)
+            return count * n
+
+        return run
+
+    def gym_row(kind: str, plant: str, n: int) -> tuple[Callable[[], int], Any]:
+        venv = gymnasium.make_vec(qe.GYM_ID, num_envs=n, vectorization_mode=kind, scenario=scenario, plant=plant)
+        venv.reset(seed=0)
+        actions = np.tile([hover, 0.0, 0.0, 0.0], (n, 1))
+        count = max(20, env_steps // (20 * n))
+
+        def run() -> int:
+            step = venv.step
+            for _ in range(count):
+                step(actions)
+            return count * n
+
+        return run, venv
+
+    rows: dict[str, Callable[[], int]] = {"mj_step (bare Python loop)": bare}
+    closing = []
+    workers = max(1, min(threads, usable_cores()))
+    plants = (("analytic", "eq. (6)"), ("mujoco", "MuJoCo"))
+    for plant, label in plants:  # Gymnasium's first: AsyncVectorEnv forks, best before the large vectors exist
+        rows[f"{label} SyncVectorEnv N={sync_envs}"], venv = gym_row("sync", plant, sync_envs)
+        closing.append(venv)
+        rows[f"{label} AsyncVectorEnv N={async_envs}"], venv = gym_row("async", plant, async_envs)
+        closing.append(venv)
+    for plant, label in plants:
+        for n in sizes:
+            rows[f"{label} vector N={n}"] = vector_row(plant, n, 1)
+            if workers > 1 and n >= 8 * workers:
+                rows[f"{label} vector N={n}, {workers} threads"] = vector_row(plant, n, workers)
+    times: dict[str, list[float]] = {k: [] for k in rows}
+    try:
+        for fn in rows.values():  # warm-up: compile, caches
+            fn()
+        for _ in range(repeats):
+            for name, fn in rows.items():
+                for _ in range(3 if name.startswith("mj_step") else 1):  # several bare loops a round: the least is the floor
+                    times[name].append(_wall_per_env_step(fn))
+    finally:
+        for venv in closing:
+            venv.close()
+    return {k: min(v) for k, v in times.items()}
+
+
+def format_vector_table(us: dict[str, float]) -> str:
+    bare = us["mj_step (bare Python loop)"]
+    lines = ["| row | env-steps/s | us/env-step | x mj_step |", "|---|---|---|---|"]
+    lines += [f"| {name} | {1e6 / v:,.0f} | {v:.3f} | {v / bare:.2f} |" for name, v in us.items()]
+    for label in ("eq. (6)", "MuJoCo"):
+        sync = next((v for k, v in us.items() if k.startswith(f"{label} SyncVectorEnv")), None)
+        best = min((v for k, v in us.items() if k.startswith(f"{label} vector")), default=None)
+        if sync and best:
+            lines.append(f"\n{label}: the fastest vector row is {sync / best:.1f}x SyncVectorEnv per env-step, {best / bare:.2f}x a bare mj_step")
+    return "\n".join(lines)
+
+
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--scenario", default="2")
-    ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--repeats", type=int, default=None, help="timed rounds of each row (default 5; with --vector 3)")
     ap.add_argument("--json", action="store_true")
+    ap.add_argument("--vector", action="store_true", help="the vector environment's env-steps/s (module doc)")
+    ap.add_argument("--threads", type=int, default=2, help="threads of the threaded vector rows (--vector; default 2)")
     args = ap.parse_args(argv)
-    us = measure(scenario=args.scenario, repeats=args.repeats)
-    print(json.dumps(us) if args.json else format_table(us))
+    print(run_bench(vector=args.vector, scenario=args.scenario, repeats=args.repeats, threads=args.threads, as_json=args.json))
+
+
+def run_bench(*, vector: bool, scenario: str = "2", repeats: int | None = None, threads: int = 2, as_json: bool = False) -> str:
+    """The table (or JSON) of :func:`measure` or, with ``vector``, of :func:`measure_vector`."""
+    from quadctl.bounds import check_workers
+    from quadctl.errors import require
+
+    require(repeats is None or 1 <= repeats <= 100, "--repeats", "in [1, 100]", repeats)
+    if vector:
+        check_workers(threads, "--threads")
+        us = measure_vector(scenario=scenario, repeats=repeats or 3, threads=threads)
+        return json.dumps(us) if as_json else format_vector_table(us)
+    us = measure(scenario=scenario, repeats=repeats or 5)
+    return json.dumps(us) if as_json else format_table(us)
 
 
 if __name__ == "__main__":

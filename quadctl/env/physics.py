@@ -27,10 +27,12 @@ warning) is not used: the flight's check is.
 
 from __future__ import annotations
 
+import ctypes
 import warnings
 
 import mujoco
 import numpy as np
+from llvmlite import ir
 from numba import carray, types
 from numba.extending import intrinsic
 
@@ -101,6 +103,26 @@ def _int32_at(typingctx, address):  # noqa: ANN001 - numba's intrinsic signature
     return sig, codegen
 
 
+@intrinsic
+def _call_at(typingctx, function, model, data):  # noqa: ANN001 - numba's intrinsic signature
+    """Call the C function ``void f(void*, void*)`` at address ``function`` (MuJoCo's ``mj_step``) on two
+    addresses: an integer argument, where a ctypes function argument costs microseconds per call."""
+    sig = types.void(types.int64, types.int64, types.int64)
+
+    def codegen(context, builder, signature, args):  # noqa: ANN001
+        pointer = ir.IntType(8).as_pointer()
+        fnty = ir.FunctionType(ir.VoidType(), [pointer, pointer])
+        fn = builder.inttoptr(args[0], fnty.as_pointer())
+        builder.call(fn, [builder.inttoptr(args[1], pointer), builder.inttoptr(args[2], pointer)])
+        return context.get_dummy_value()
+
+    return sig, codegen
+
+
+#: The address of MuJoCo's ``mj_step`` in its shared library (0 where it was not found), for :func:`mujoco_substeps`.
+MJ_STEP_ADDRESS = ctypes.cast(MJ_STEP, ctypes.c_void_p).value if MJ_STEP is not None else 0
+
+
 def mujoco_addresses(model: mujoco.MjModel, data: mujoco.MjData, pose: np.ndarray, twist: np.ndarray, wrench: np.ndarray) -> np.ndarray:
     """The :data:`ADDRESS_SLOTS` of one vehicle (int64): its model and data, the free joint's pose and
     twist, the disturbance wrench (``xfrc_applied`` row or ``qfrc_applied`` slice), ``ctrl``,
@@ -116,17 +138,17 @@ _WARNING_STRIDE = 2  # mjWarningStat is (lastinfo, number): int32 counters 2 apa
 
 
 @njit(cache=True, nogil=True)
-def mujoco_substeps(addresses, table, row, nstep, scale, xfrc, clock, mj_step):
+def mujoco_substeps(addresses, table, row, nstep, scale, xfrc, clock, mj_step_address):
     """``nstep`` physics steps of the vehicle at ``addresses`` (:func:`mujoco_addresses`), each as a
     flight's: the next disturbance row written (:func:`_write_row`), MuJoCo's ``mj_step`` (the shared
-    library's, as the compiled flight calls it), the clock advanced, the plant's reset check (the
+    library's, as the compiled flight calls it; at ``mj_step_address``, :data:`MJ_STEP_ADDRESS`), the clock advanced, the plant's reset check (the
     warning counters ``reset_code`` reads). (next row, 0 or the reset code of the step that failed)."""
     pose = carray(_float64_at(addresses[_POSE]), 7)
     wrench = carray(_float64_at(addresses[_WRENCH]), 6)
     warn = carray(_int32_at(addresses[_WARN]), _WARNING_STRIDE * _NWARN)
     for _ in range(nstep):
         row = _write_row(table, row, scale, pose, wrench, xfrc)
-        mj_step(addresses[_MODEL], addresses[_DATA])
+        _call_at(mj_step_address, addresses[_MODEL], addresses[_DATA])
         clock[0] += 1.0
         for i in range(len(_BAD)):
             if warn[_WARNING_STRIDE * _BAD[i]] > 0:
@@ -239,7 +261,7 @@ class QuadrotorPhysics(dm_mujoco.Physics):
         if self.failure is not None:
             return
         if MJ_STEP is not None:  # the compiled core the vector environment steps too
-            self._row, code = mujoco_substeps(self._addresses, self._dist, self._row, nstep, self._scale, self._xfrc, self._clock, MJ_STEP)
+            self._row, code = mujoco_substeps(self._addresses, self._dist, self._row, nstep, self._scale, self._xfrc, self._clock, MJ_STEP_ADDRESS)
         else:  # no shared library to call from numba: the same steps through the Python bindings
             code = 0
             for _ in range(nstep):
@@ -372,4 +394,4 @@ class Eq6Physics(QuadrotorPhysics):
         return self._state[6:9].copy()
 
 
-__all__ = ["QuadrotorPhysics", "Eq6Physics", "mujoco_substeps", "eq6_substeps", "mujoco_addresses"]
+__all__ = ["QuadrotorPhysics", "Eq6Physics", "mujoco_substeps", "eq6_substeps", "mujoco_addresses", "MJ_STEP_ADDRESS"]

@@ -44,7 +44,7 @@ from quadctl.bounds import check_num_envs, check_seed, check_threads
 from quadctl.controllers.inner import INNER, complete_attitude, complete_rates
 from quadctl.env.gym import SEED_RANGE, env_spec
 from quadctl.env.levels import load
-from quadctl.env.physics import ADDRESS_SLOTS, _float64_at, eq6_substeps, mujoco_addresses, mujoco_substeps
+from quadctl.env.physics import ADDRESS_SLOTS, MJ_STEP_ADDRESS, _float64_at, eq6_substeps, mujoco_addresses, mujoco_substeps
 from quadctl.env.task import PLANTS, normalized_action, observe, observe_eq6
 from quadctl.errors import ConfigError, require
 from quadctl.extras import require_extra
@@ -98,16 +98,30 @@ def vehicle_command(action, normalize, mid, half, level, mem, par, s, dpsi_d, lo
     return clamp_command(u, lower, upper, clamped)
 
 
+@njit(cache=True, nogil=True, inline="always")
+def _episode_end(i, start_failed, physics_code, code, k, steps, terminated, truncated):
+    """The single environment's ``get_termination``: diverged at the start, MuJoCo reset itself, the
+    divergence code (terminated); else the scenario's end (truncated). 1 if the episode ended."""
+    term = start_failed[i] or physics_code != 0 or code != 0
+    trunc = (not term) and k >= steps
+    terminated[i], truncated[i] = term, trunc
+    return 1 if (term or trunc) else 0
+
+
 @njit(cache=True, nogil=True)
 def step_mujoco(lo, hi, actions, stepping, flags, mid, half, lower, upper, inner_mem, inner_par, refs, ahead, tables, table_of, rows,
-                scale, addresses, clocks, ks, work, obs, rewards, codes, physics_codes, mj_step):  # fmt: skip
+                scale, addresses, clocks, ks, work, obs, rewards, codes, physics_codes, start_failed, terminated, truncated, mj_step_address):  # fmt: skip
     """One control step of the MuJoCo vehicles ``lo``..``hi - 1`` whose ``stepping`` is set (module
-    doc); ``flags``: (normalize, level, substeps, xfrc). Writes their observation, reward, divergence
-    code (-channel for a NaN command after the inner loops, nothing stepped) and reset code."""
-    normalize, level, substeps, xfrc = flags[0] != 0, flags[1], flags[2], flags[3] != 0
+    doc); ``flags``: (normalize, level, substeps, xfrc, steps of an episode). Writes their observation,
+    reward, divergence and reset codes, terminated and truncated (False, reward 0 where not
+    stepping); the number of episodes that ended, or -(i + 1) if the inner loops made vehicle i's
+    command NaN (its code -channel; the vehicles after it not stepped)."""
+    normalize, level, substeps, xfrc, steps = flags[0] != 0, flags[1], flags[2], flags[3] != 0, flags[4]
     s, u, clamped = np.zeros(12), np.empty(4), np.empty(4)
+    ended = 0
     for i in range(lo, hi):
         if not stepping[i]:
+            rewards[i], terminated[i], truncated[i] = 0.0, False, False
             continue
         a = addresses[i]
         pose = mujoco_view(a[2], 7)
@@ -119,34 +133,40 @@ def step_mujoco(lo, hi, actions, stepping, flags, mid, half, lower, upper, inner
         channel = vehicle_command(actions[i], normalize, mid, half, level, inner_mem[i], inner_par, s, refs[ks[i], _DPSI], lower[i], upper[i], u, clamped)
         if channel:
             codes[i] = -channel
-            continue
+            return -(i + 1)
         for c in range(4):
             ctrl[c] = clamped[c]
-        rows[i], physics_codes[i] = mujoco_substeps(a, tables[table_of[i]], rows[i], substeps, scale[i], xfrc, clocks[i], mj_step)
+        rows[i], physics_codes[i] = mujoco_substeps(a, tables[table_of[i]], rows[i], substeps, scale[i], xfrc, clocks[i], mj_step_address)
         ks[i] += 1
         codes[i], rewards[i] = observe(pose, twist, force, refs, ks[i], ahead, work[i], obs[i])
+        ended += _episode_end(i, start_failed, physics_codes[i], codes[i], ks[i], steps, terminated, truncated)
+    return ended
 
 
 @njit(cache=True, nogil=True)
 def step_eq6(lo, hi, actions, stepping, flags, mid, half, lower, upper, inner_mem, inner_par, refs, ahead, tables, table_of, rows,
-             x, u_held, d_held, constants, h, work6, clocks, readout, wanted, ks, work, obs, rewards, codes):  # fmt: skip
+             x, u_held, d_held, constants, h, work6, clocks, readout, wanted, ks, work, obs, rewards, codes, start_failed, terminated, truncated):  # fmt: skip
     """:func:`step_mujoco` on the analytic plant: row i of ``x``, ``u_held``, ``d_held``,
     ``constants``, ``work6``, ``clocks``, ``readout`` are vehicle i's :class:`Eq6Plant` arrays."""
-    normalize, level, substeps = flags[0] != 0, flags[1], flags[2]
+    normalize, level, substeps, steps = flags[0] != 0, flags[1], flags[2], flags[4]
     u, clamped, nowhere = np.empty(4), np.empty(4), np.empty(0)
+    ended = 0
     for i in range(lo, hi):
         if not stepping[i]:
+            rewards[i], terminated[i], truncated[i] = 0.0, False, False
             continue
         channel = vehicle_command(actions[i], normalize, mid, half, level, inner_mem[i], inner_par, x[i], refs[ks[i], _DPSI], lower[i], upper[i], u, clamped)
         if channel:
             codes[i] = -channel
-            continue
+            return -(i + 1)
         for c in range(4):
             u_held[i, c] = clamped[c]
         arrays = (x[i], u_held[i], d_held[i], constants[i], h, work6[i], clocks[i], readout[i], wanted)
         rows[i] = eq6_substeps(arrays, tables[table_of[i]], rows[i], substeps, nowhere, nowhere)
         ks[i] += 1
         codes[i], rewards[i] = observe_eq6(x[i], u_held[i], refs, ks[i], ahead, work[i], obs[i])
+        ended += _episode_end(i, start_failed, 0, codes[i], ks[i], steps, terminated, truncated)
+    return ended
 
 
 def _forward_without_actuation(model: mujoco.MjModel, data: mujoco.MjData) -> None:
@@ -198,7 +218,8 @@ class TrackVectorEnv(VectorEnv):
         lower0, upper0 = first.physics.limits
         self._mid, self._half = (upper0 + lower0) / 2.0, (upper0 - lower0) / 2.0
         self._inner_par = np.ascontiguousarray(getattr(task, "_inner_par", np.zeros(1)))
-        self._flags = np.array([int(self.normalize_actions), _LEVEL_CODES[self.level], self._substeps, int(self._wrench == "xfrc")], dtype=np.int64)
+        self._flags = np.array([int(self.normalize_actions), _LEVEL_CODES[self.level], self._substeps, int(self._wrench == "xfrc"), task.steps],
+                               dtype=np.int64)  # fmt: skip
 
         n, size = num_envs, task.observation_size
         if per_vehicle_tables:
@@ -221,6 +242,11 @@ class TrackVectorEnv(VectorEnv):
         self._start_codes = np.zeros(n, dtype=np.int64)
         self._autoreset = np.zeros(n, dtype=bool)
         self._stepping = np.ones(n, dtype=bool)
+        self._pending = False  # some sub-environment's episode ended in the last step: it resets in this one
+        self._terminated, self._truncated = np.zeros(n, dtype=bool), np.zeros(n, dtype=bool)
+        self._everyone = np.ones(n, dtype=bool)
+        self._everyone.flags.writeable = False
+        self._action_shape = (n, 4)
         self._started = np.zeros(n, dtype=bool)
         self._running = False
         self._generators: list[np.random.Generator | None] = [None] * n
@@ -248,6 +274,18 @@ class TrackVectorEnv(VectorEnv):
         self.single_observation_space = spaces.Box(-np.inf, np.inf, (size,), np.float64)
         self.action_space = batch_space(self.single_action_space, n)
         self.observation_space = batch_space(self.single_observation_space, n)
+        t = task
+        common = (self._stepping, self._flags, self._mid, self._half, self._lower, self._upper, self._inner_mem, self._inner_par, t.references, t.ahead,
+                  self._tables, self._table_of, self._rows)  # fmt: skip
+        if self._eq6:
+            rest = (self._x, self._u, self._d, self._constants, self._h, self._work6, self._clocks, self._readout, self._wanted, self._ks, self._work,
+                    self._obs, self._rewards, self._codes, self._start_failed, self._terminated, self._truncated)  # fmt: skip
+            self._kernel = step_eq6
+        else:
+            rest = (self._scale, self._addresses, self._clocks, self._ks, self._work, self._obs, self._rewards, self._codes, self._physics_codes,
+                    self._start_failed, self._terminated, self._truncated, MJ_STEP_ADDRESS)  # fmt: skip
+            self._kernel = step_mujoco
+        self._kernel_args = (*common, *rest)  # the kernel's arrays, in place for the environment's life
         self._gang = None
         if self.threads > 1:
             from quadctl.executor.gang import Gang
@@ -366,56 +404,57 @@ class TrackVectorEnv(VectorEnv):
         for i in range(n):
             self._reset_one(i, seeds[i])
         self._autoreset[:] = False
+        self._stepping[:] = True
+        self._pending = False
         self._running = True
         return self._obs.copy(), self._info()
 
     def step(self, actions: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
         if not self._running:
             raise ConfigError("step() needs running episodes: call reset() first")
-        n = self.num_envs
-        a = np.asarray(actions)
-        require(a.shape == (n, 4), "actions", f"shape ({n}, 4): 4 values per sub-environment", a.shape)
-        require(a.dtype.kind in "fiu", "actions", "real numbers (float or integer dtype)", a.dtype)
-        a = np.ascontiguousarray(a, dtype=np.float64)
+        a = actions
+        if not (type(a) is np.ndarray and a.dtype == np.float64 and a.shape == self._action_shape and a.flags.c_contiguous):
+            a = np.asarray(actions)
+            require(a.shape == self._action_shape, "actions", f"shape ({self.num_envs}, 4): 4 values per sub-environment", a.shape)
+            require(a.dtype.kind in "fiu", "actions", "real numbers (a float or integer dtype)", a.dtype)
+            a = np.ascontiguousarray(a, dtype=np.float64)
         resetting = self._autoreset
-        stepping = self._stepping
-        np.logical_not(resetting, out=stepping)
-        bad = np.isnan(a) & stepping[:, None]
-        if bad.any():
-            i, c = np.argwhere(bad)[0]
-            require(False, f"actions[{i}, {c}]", f"a number (U{c + 1} of sub-environment {i} is NaN)", a[i, c])
-        self._rewards[stepping] = 0.0
-        self._run(a, stepping)
-        nan = self._codes < 0
-        if (nan & stepping).any():  # the inner loops made a NaN command of finite actions
-            i = int(np.argmax(nan & stepping))
+        pending = self._pending
+        if pending:
+            np.logical_not(resetting, out=self._stepping)
+        if np.isnan(a).any():
+            bad = np.isnan(a) & self._stepping[:, None]
+            if bad.any():
+                i, c = (int(v) for v in np.argwhere(bad)[0])
+                require(False, f"actions[{i}, {c}]", f"a number (U{c + 1} of sub-environment {i} is NaN)", a[i, c])
+        ended = self._run(a)
+        if ended < 0:  # the inner loops made a NaN command of finite actions
+            i = -ended - 1
             raise ConfigError(f"actions[{i}]: the {self.level} loops made U{-self._codes[i]} NaN from {a[i].tolist()}")
-        code = self._codes
-        physics_failed = self._physics_codes != 0
-        terminated = stepping & (self._start_failed | physics_failed | (code != 0))
-        truncated = stepping & ~terminated & (self._ks >= self.task.steps)
-        ended = terminated | truncated
-        for i in np.flatnonzero(resetting):
-            self._reset_one(int(i), None)
-        rewards = np.where(stepping, self._rewards, 0.0)
-        self._autoreset = ended.copy()
-        return self._obs.copy(), rewards, terminated, truncated, self._info(terminated)
+        if pending:
+            for i in np.flatnonzero(resetting):
+                self._reset_one(int(i), None)
+            self._stepping[:] = True
+        terminated, truncated = self._terminated.copy(), self._truncated.copy()
+        info = self._info(terminated if ended else None)
+        self._pending = ended > 0
+        if ended:
+            np.logical_or(terminated, truncated, out=self._autoreset)
+        elif pending:
+            self._autoreset[:] = False
+        return self._obs.copy(), self._rewards.copy(), terminated, truncated, info
 
-    def _run(self, a: np.ndarray, stepping: np.ndarray) -> None:
-        t = self.task
-        common = (a, stepping, self._flags, self._mid, self._half, self._lower, self._upper, self._inner_mem, self._inner_par, t.references, t.ahead,
-                  self._tables, self._table_of, self._rows)  # fmt: skip
-        if self._eq6:
-            rest = (self._x, self._u, self._d, self._constants, self._h, self._work6, self._clocks, self._readout, self._wanted, self._ks, self._work,
-                    self._obs, self._rewards, self._codes)  # fmt: skip
-            kernel = step_eq6
-        else:
-            rest = (self._scale, self._addresses, self._clocks, self._ks, self._work, self._obs, self._rewards, self._codes, self._physics_codes, MJ_STEP)
-            kernel = step_mujoco
+    def _run(self, a: np.ndarray) -> int:
         if self._gang is None:
-            kernel(0, self.num_envs, *common, *rest)
-        else:
-            self._gang.run([(lambda lo=lo, hi=hi: kernel(lo, hi, *common, *rest)) for lo, hi in self._slices])
+            return int(self._kernel(0, self.num_envs, a, *self._kernel_args))
+        ended = [0] * len(self._slices)
+
+        def part(j: int, lo: int, hi: int) -> None:
+            ended[j] = int(self._kernel(lo, hi, a, *self._kernel_args))
+
+        self._gang.run([(lambda j=j, lo=lo, hi=hi: part(j, lo, hi)) for j, (lo, hi) in enumerate(self._slices)])
+        nan = [e for e in ended if e < 0]
+        return nan[0] if nan else sum(ended)
 
     def _failure(self, i: int) -> dict | None:
         t, lim = self.task, self.task.limits
@@ -430,8 +469,7 @@ class TrackVectorEnv(VectorEnv):
 
     def _info(self, terminated: np.ndarray | None = None) -> dict[str, Any]:
         """Gymnasium's vector info: per sub-environment the time t_k, the vehicle seed and a failure."""
-        info: dict[str, Any] = {"time": self._ks * self._control_dt, "_time": np.ones(self.num_envs, dtype=bool), "seed": self.vehicle_seeds.copy(),
-                                "_seed": np.ones(self.num_envs, dtype=bool)}  # fmt: skip
+        info: dict[str, Any] = {"time": self._ks * self._control_dt, "_time": self._everyone, "seed": self.vehicle_seeds.copy(), "_seed": self._everyone}
         if terminated is not None and terminated.any():
             failures = np.full(self.num_envs, None, dtype=object)
             for i in np.flatnonzero(terminated):
