@@ -5,7 +5,7 @@
 :mod:`quadctl.env.levels`), on
 the model, vehicle draw, disturbances, control step and divergence limits of ``quadctl fly``
 (:mod:`quadctl.env.task`, :mod:`quadctl.env.physics`). ``quadctl.env.policy(name)`` flies a registered
-controller through it, ``quadctl.env.record_episode(env, policy)`` stores any policy's episode as a
+controller through it (``quadctl.env.vector_policy(name, venv)``: one per vehicle of a vector environment), ``quadctl.env.record_episode(env, policy)`` stores any policy's episode as a
 ``FlightResult`` (:mod:`quadctl.env.policies`). Gymnasium: ``gymnasium.make("quadctl/Track-v0",
 scenario="2")`` (registered when this package is imported; :mod:`quadctl.env.gym`), and N of it stepped
 in one compiled call: ``gymnasium.make_vec("quadctl/Track-v0", num_envs=N,
@@ -16,7 +16,7 @@ dm_control's viewer: ``quadctl view`` (:mod:`quadctl.env.viewer`).
 from __future__ import annotations
 
 from quadctl.env.physics import QuadrotorPhysics
-from quadctl.env.policies import ControllerPolicy, RandomPolicy, policy, random_policy, record_episode
+from quadctl.env.policies import ControllerPolicy, RandomPolicy, VectorPolicy, policy, random_policy, record_episode, vector_policy
 from quadctl.env.levels import load  # the task's load, with the action at a command level
 from quadctl.env.task import OBSERVATIONS, PREVIEW, Reward, TrackingEnvironment, TrackingTask
 
@@ -36,5 +36,5 @@ def _register_gym() -> None:
 
 _register_gym()
 
-__all__ = ["load", "policy", "random_policy", "record_episode", "QuadrotorPhysics", "TrackingTask", "TrackingEnvironment", "Reward",
+__all__ = ["load", "policy", "vector_policy", "VectorPolicy", "random_policy", "record_episode", "QuadrotorPhysics", "TrackingTask", "TrackingEnvironment", "Reward",
            "ControllerPolicy", "RandomPolicy", "OBSERVATIONS", "PREVIEW", "GYM_ID"]  # fmt: skip

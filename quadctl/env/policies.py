@@ -127,6 +127,48 @@ class RandomPolicy:
         return np.zeros(0)
 
 
+class VectorPolicy:
+    """One policy per sub-environment of a vector environment (:mod:`quadctl.env.vector`):
+    ``policy(observations) -> actions``, row i of the (N, 4) actions from row i of the (N, size)
+    observations through policy i (its named observation, :meth:`TrackingTask.unflatten`). Policy i
+    is reset where its row's time is 0 (t_k = 0 only at an episode's start: a reset or an autoreset);
+    with ``normalize_actions`` its command is mapped into [-1, 1] (``action_of``)."""
+
+    def __init__(self, policies: list[Any], env: Any) -> None:
+        self.policies = list(policies)
+        require(len(self.policies) == env.num_envs, "policies", f"one per sub-environment, {env.num_envs}", len(self.policies))
+        self.name = getattr(self.policies[0], "name", type(self.policies[0]).__name__)
+        self._task = env.task
+        self._action_of = env.action_of
+        self._time = self._task.observation_slices["time"][0].start
+        self._size = self._task.observation_size
+        self._out = np.zeros((len(self.policies), 4))
+
+    def reset(self) -> None:
+        for p in self.policies:
+            p.reset()
+
+    def __call__(self, observations: Any) -> np.ndarray:
+        obs = np.asarray(observations, dtype=np.float64)
+        require(obs.shape == (len(self.policies), self._size), "observations", f"shape ({len(self.policies)}, {self._size})", obs.shape)
+        out, unflatten, t = self._out, self._task.unflatten, self._time
+        for i, p in enumerate(self.policies):
+            if obs[i, t] == 0.0:
+                p.reset()
+            out[i] = p(unflatten(obs[i]))
+        return self._action_of(out)
+
+
+def vector_policy(name: str | Controller, env: Any, **options: Any) -> VectorPolicy:
+    """The registered controller ``name`` as a batched policy of the vector environment ``env``: one
+    :func:`policy` per sub-environment (each with its own memory), built as :func:`policy` builds it
+    for a single environment of the same options (``gains``, ``set_gains``, ``params``)."""
+    require(getattr(env, "level", "wrench") == "wrench", "action", "wrench (a controller commands U1..U4)", getattr(env, "level", None))
+    if isinstance(name, Controller):
+        raise ConfigError("vector_policy builds one controller per sub-environment: give the controller's name")
+    return VectorPolicy([policy(name, env=env, **options) for _ in range(env.num_envs)], env)
+
+
 def policy(
     name: str | Controller,
     *,
@@ -259,4 +301,4 @@ def _plain(obj: Any) -> Any:
     return json.loads(json.dumps(obj))
 
 
-__all__ = ["policy", "random_policy", "record_episode", "ControllerPolicy", "RandomPolicy"]
+__all__ = ["policy", "vector_policy", "random_policy", "record_episode", "ControllerPolicy", "RandomPolicy", "VectorPolicy"]

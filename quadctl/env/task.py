@@ -148,7 +148,7 @@ def observe_eq6(x, u, refs, k, ahead, w, obs):
     its quaternion and body rates through eq. (2); the applied inputs are the clamped command."""
     qw, qx, qy, qz = euler_to_quat(x[3], x[4], x[5])
     p, q, r = body_rates_from_euler_rates(x[3], x[4], x[9], x[10], x[11])
-    return observe_state(x.copy(), qw, qx, qy, qz, p, q, r, u, refs, k, ahead, w, obs)
+    return observe_state(x, qw, qx, qy, qz, p, q, r, u, refs, k, ahead, w, obs)  # read only
 
 
 @njit(cache=True, nogil=True)

@@ -426,7 +426,7 @@ class TrackVectorEnv(VectorEnv):
             bad = np.isnan(a) & self._stepping[:, None]
             if bad.any():
                 i, c = (int(v) for v in np.argwhere(bad)[0])
-                require(False, f"actions[{i}, {c}]", f"a number (U{c + 1} of sub-environment {i} is NaN)", a[i, c])
+                require(False, f"actions[{i}, {c}]", f"a number (U{c + 1} of sub-environment {i} is NaN)", float(a[i, c]))
         ended = self._run(a)
         if ended < 0:  # the inner loops made a NaN command of finite actions
             i = -ended - 1
@@ -481,6 +481,25 @@ class TrackVectorEnv(VectorEnv):
         if self._gang is not None:
             self._gang.close()
             self._gang = None
+
+    # --- quadctl ----------------------------------------------------------------------------------
+    def control_timestep(self) -> float:
+        """The control step, s (dm_control's name: what :func:`quadctl.env.policy` reads)."""
+        return float(self._control_dt)
+
+    @property
+    def nominal(self) -> Any:
+        """The nominal vehicle the controllers are built for (the flight's)."""
+        return self._nominal
+
+    def action_of(self, commands: Any) -> np.ndarray:
+        """The actions that apply ``commands`` (N x U1..U4): themselves, or their normalised form."""
+        u = np.asarray(commands, dtype=np.float64)
+        return (u - self._mid) / self._half if self.normalize_actions else u.copy()
+
+    def observation_dict(self, observation: np.ndarray) -> dict[str, np.ndarray]:
+        """The named observation (views) of one sub-environment's flat observation."""
+        return self.task.unflatten(observation)
 
     @property
     def step_indices(self) -> np.ndarray:
