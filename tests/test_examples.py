@@ -55,3 +55,21 @@ def test_the_example_controller_flies_from_the_cli_on_the_compiled_path(installe
     lagged = json.loads(cli(installed, "fly", "--controller", "se3", "--scenario", "2", "--stage", "motor-lag:tau=0.03", "--set", "kx=25.0", "--json").stdout)
     assert lagged["loop"]["compiled"] and lagged["stages"]["actuator"] == ["MotorLag(tau=0.03, tau_torque=None)"]
     assert lagged["gains"]["kx"] == 25.0 and lagged["metrics"]["esi"]["x"] != esi["x"]
+
+
+def test_the_vector_cem_example_learns_on_a_short_budget(tmp_path):
+    """examples/vector-cem on a budget of seconds (16 candidates, 4 iterations, 3 s episodes): the
+    curve and policy are written, the policy flies the whole scenario through record_episode, and the
+    CEM's mean policy beats the random policy's return (the README's run is the full budget)."""
+    out = tmp_path / "cem"
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")])}
+    proc = subprocess.run([sys.executable, str(ROOT / "examples" / "vector-cem" / "train.py"), "--out", str(out), "--iterations", "4",
+                           "--population", "16", "--elite", "4", "--train-duration", "3", "--threads", "1"],
+                          capture_output=True, text=True, env=env, timeout=600)  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    summary = json.loads((out / "summary.json").read_text())
+    assert (out / "learning_curve.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert len(json.loads((out / "policy.json").read_text())["gains"]) == 4
+    assert summary["final_return"] > summary["random_return"] > 0.0
+    assert summary["evaluation"]["steps"] > 0 and set(summary["evaluation"]["iau"]) == {"u1", "u2", "u3", "u4"}
+    assert len(summary["curve"]) == 4

@@ -21,7 +21,6 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
-import math
 import time
 from pathlib import Path
 from typing import Any
@@ -32,6 +31,7 @@ import numpy as np
 import quadctl.env as qe
 from quadctl.atomic import atomic_path, write_text
 from quadctl.scenarios import get_scenario
+from quadctl.strict_json import strict
 
 #: The observation's parts the policy feeds back, in this order (13 numbers).
 FEATURES = ("position_error", "velocity_error", "euler", "body_rates", "yaw_error")
@@ -190,7 +190,7 @@ def main(argv: list[str] | None = None) -> int:
         print("IAU " + ", ".join(f"{k} {v:.3g}" for k, v in metrics.iau.items()))
     write_curve(out / "learning_curve.png", curve, random_return, steps)
     write_text(out / "policy.json", json.dumps(learnt.to_dict(), indent=1))
-    write_text(out / "summary.json", json.dumps(summary, indent=1, default=lambda v: None if isinstance(v, float) and math.isnan(v) else str(v)))
+    write_text(out / "summary.json", json.dumps(strict(summary), indent=1))  # NaN (an ESI with no window) as null
     print(f"wrote {out / 'learning_curve.png'}, {out / 'policy.json'}, {out / 'summary.json'}")
     return 0
 
