@@ -28,10 +28,11 @@ dm_control physics step it stands on; the target is to keep it under ``Physics.s
 (:mod:`quadctl.env.vector`) for N = 1, 8, 64, 512 on both plants (MuJoCo and eq. (6)), serial and on
 ``--threads`` threads, beside Gymnasium's ``SyncVectorEnv`` (N = 8) and ``AsyncVectorEnv`` (N = 2)
 over the single environment and the bare ``mj_step`` Python loop (each of ``repeats`` rounds times
-several loops; the least is kept), all in one run, a hover action held. Each row's cost per env-step
-is its wall time over its env-steps; the ratio is that cost over the least bare ``mj_step`` (one
-env-step is one physics step at the paper's timing). Wall time, since threads share the work: on a
-shared machine, read the ratios, not the absolute numbers.
+several loops; the least is kept), all in one run, a hover action held. Each row's env-steps/s is by
+wall time; its cost per env-step by CPU time (``time.process_time``: every thread of this process,
+so a threaded row's cost is the work of both threads, and other processes on the shared cores do
+not count; ``AsyncVectorEnv``'s work is in its worker processes: wall time); the ratio is that cost
+over the least bare ``mj_step`` (one env-step is one physics step at the paper's timing).
 """
 
 from __future__ import annotations
@@ -159,16 +160,16 @@ def format_table(us: dict[str, float]) -> str:
 VECTOR_SIZES = (1, 8, 64, 512)
 
 
-def _wall_per_env_step(fn: Callable[[], int]) -> float:
-    began = time.perf_counter()
+def _cpu_and_wall_per_env_step(fn: Callable[[], int]) -> tuple[float, float]:
+    began, cpu_began = time.perf_counter(), time.process_time()
     steps = fn()
-    return (time.perf_counter() - began) / steps * 1e6
+    return (time.process_time() - cpu_began) / steps * 1e6, (time.perf_counter() - began) / steps * 1e6
 
 
 def measure_vector(*, scenario: str = "2", repeats: int = 3, threads: int = 2, sizes: tuple[int, ...] = VECTOR_SIZES,
-                   env_steps: int = 200_000, sync_envs: int = 8, async_envs: int = 2) -> dict[str, float]:  # fmt: skip
-    """µs per env-step (wall) of each row (module doc, ``--vector``): the least of ``repeats`` rounds,
-    each of about ``env_steps`` env-steps (at least 20 vector steps)."""
+                   env_steps: int = 200_000, sync_envs: int = 8, async_envs: int = 2) -> dict[str, dict[str, float]]:  # fmt: skip
+    """Per row (module doc, ``--vector``): ``cpu_us`` and ``wall_us`` per env-step, each the least of
+    ``repeats`` rounds of about ``env_steps`` env-steps (at least 20 vector steps)."""
     import gymnasium
 
     import quadctl.env as qe
@@ -231,29 +232,44 @@ def measure_vector(*, scenario: str = "2", repeats: int = 3, threads: int = 2, s
             rows[f"{label} vector N={n}"] = vector_row(plant, n, 1)
             if workers > 1 and n >= 8 * workers:
                 rows[f"{label} vector N={n}, {workers} threads"] = vector_row(plant, n, workers)
-    times: dict[str, list[float]] = {k: [] for k in rows}
+    times: dict[str, list[tuple[float, float]]] = {k: [] for k in rows}
     try:
         for fn in rows.values():  # warm-up: compile, caches
             fn()
         for _ in range(repeats):
             for name, fn in rows.items():
                 for _ in range(3 if name.startswith("mj_step") else 1):  # several bare loops a round: the least is the floor
-                    times[name].append(_wall_per_env_step(fn))
+                    times[name].append(_cpu_and_wall_per_env_step(fn))
     finally:
         for venv in closing:
             venv.close()
-    return {k: min(v) for k, v in times.items()}
+    return {k: {"cpu_us": min(c for c, _ in v), "wall_us": min(w for _, w in v)} for k, v in times.items()}
 
 
-def format_vector_table(us: dict[str, float]) -> str:
-    bare = us["mj_step (bare Python loop)"]
-    lines = ["| row | env-steps/s | us/env-step | x mj_step |", "|---|---|---|---|"]
-    lines += [f"| {name} | {1e6 / v:,.0f} | {v:.3f} | {v / bare:.2f} |" for name, v in us.items()]
+def _cost(name: str, row: dict[str, float]) -> float:
+    """A row's cost per env-step: CPU time, except AsyncVectorEnv's (its work is in other processes): wall."""
+    return row["wall_us"] if "AsyncVectorEnv" in name else row["cpu_us"]
+
+
+def format_vector_table(us: dict[str, dict[str, float]]) -> str:
+    """The table of :func:`measure_vector`: env-steps/s by wall time, cost per env-step by CPU time
+    (all threads of this process; other processes on the shared cores do not count; AsyncVectorEnv:
+    wall, its work being in its worker processes), and the cost over the least bare ``mj_step``."""
+    bare = us["mj_step (bare Python loop)"]["cpu_us"]
+    lines = ["| row | env-steps/s (wall) | CPU us/env-step | x mj_step |", "|---|---|---|---|"]
+    for name, row in us.items():
+        cost = _cost(name, row)
+        mark = " (wall)" if "AsyncVectorEnv" in name else ""
+        lines.append(f"| {name} | {1e6 / row['wall_us']:,.0f} | {cost:.3f}{mark} | {cost / bare:.2f} |")
     for label in ("eq. (6)", "MuJoCo"):
-        sync = next((v for k, v in us.items() if k.startswith(f"{label} SyncVectorEnv")), None)
-        best = min((v for k, v in us.items() if k.startswith(f"{label} vector")), default=None)
-        if sync and best:
-            lines.append(f"\n{label}: the fastest vector row is {sync / best:.1f}x SyncVectorEnv per env-step, {best / bare:.2f}x a bare mj_step")
+        sync = next((row for k, row in us.items() if k.startswith(f"{label} SyncVectorEnv")), None)
+        rows = [(k, row) for k, row in us.items() if k.startswith(f"{label} vector")]
+        if sync and rows:
+            cheapest = min(rows, key=lambda kr: kr[1]["cpu_us"])
+            fastest = min(rows, key=lambda kr: kr[1]["wall_us"])
+            lines.append(f"\n{label}: {cheapest[0]} costs {sync['cpu_us'] / cheapest[1]['cpu_us']:.1f}x less CPU per env-step than SyncVectorEnv "
+                         f"and {cheapest[1]['cpu_us'] / bare:.2f}x a bare mj_step; the fastest by wall time, {fastest[0]}, "
+                         f"{1e6 / fastest[1]['wall_us']:,.0f} env-steps/s, {sync['wall_us'] / fastest[1]['wall_us']:.1f}x SyncVectorEnv's")  # fmt: skip
     return "\n".join(lines)
 
 

@@ -123,6 +123,17 @@ def _call_at(typingctx, function, model, data):  # noqa: ANN001 - numba's intrin
 MJ_STEP_ADDRESS = ctypes.cast(MJ_STEP, ctypes.c_void_p).value if MJ_STEP is not None else 0
 
 
+@intrinsic
+def _uint8_at(typingctx, address):  # noqa: ANN001 - numba's intrinsic signature
+    """The byte pointer at an integer address (a shared model's arrays, :class:`quadctl.env.vector.SharedModel`)."""
+    sig = types.CPointer(types.uint8)(types.int64)
+
+    def codegen(context, builder, signature, args):  # noqa: ANN001
+        return builder.inttoptr(args[0], context.get_value_type(types.CPointer(types.uint8)))
+
+    return sig, codegen
+
+
 def mujoco_addresses(model: mujoco.MjModel, data: mujoco.MjData, pose: np.ndarray, twist: np.ndarray, wrench: np.ndarray) -> np.ndarray:
     """The :data:`ADDRESS_SLOTS` of one vehicle (int64): its model and data, the free joint's pose and
     twist, the disturbance wrench (``xfrc_applied`` row or ``qfrc_applied`` slice), ``ctrl``,

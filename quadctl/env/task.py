@@ -11,7 +11,8 @@ A flight of ``quadctl fly`` and an episode of this task are the same thing, step
 * the same control step: the action (U1..U4) is clamped to the actuators' limits (eq. (76),
   ``clamp_command``) and held over the control step; before each physics step the next disturbance
   row (eq. (6)) is written as the ``plant`` writes it ("mujoco": ``xfrc_applied``, world torque at the
-  attitude of that moment; "mujoco-generalized": ``qfrc_applied``);
+  attitude of that moment; "mujoco-generalized": ``qfrc_applied``; "analytic": held by eq. (6)'s own
+  plant, :class:`quadctl.env.physics.Eq6Physics`);
 * the same end: the scenario's end (n = ceil(T / control_dt) control steps; a truncation, discount
   1), or divergence with the flight's limits and ``divergence_code`` (a termination, discount 0):
   the state not finite, |x - x_d| + |y - y_d| + |z - z_d| > ``max_position_error``, |phi| or |theta|
@@ -427,7 +428,8 @@ def load(
     from the same keywords as :func:`quadctl.fly` (``seed``, ``vehicle``, ``physics_dt``, ...), every
     bound checked by the spec before anything is built. The policy takes the controller's slot, so the
     spec's controller, gains, sensor and actuator stages do not apply (refused if given); ``plant`` is
-    "mujoco" (disturbances through ``xfrc_applied``) or "mujoco-generalized" (``qfrc_applied``);
+    "mujoco" (disturbances through ``xfrc_applied``), "mujoco-generalized" (``qfrc_applied``) or
+    "analytic" (eq. (6) with RK4, :class:`~quadctl.env.physics.Eq6Physics`);
     ``stages``: environment stages only, wind and pushes, added to the disturbances after the
     scenario's own ``world`` as a flight adds them. Beside the spec: ``preview`` (s ahead in
     ``reference_preview``) and ``reward`` (:class:`Reward`); ``flat_observation`` and ``legacy_step``
@@ -449,7 +451,7 @@ def load(
 def environment(spec: FlightSpec, *, preview: Sequence[float] = PREVIEW, reward: Reward = Reward(), flat_observation: bool = False,
                 legacy_step: bool = False) -> TrackingEnvironment:  # fmt: skip
     """The dm_control environment of ``spec`` (see :func:`load`)."""
-    if spec.plant not in PLANTS:  # the environment flies the MuJoCo plants
+    if spec.plant not in PLANTS:  # the environment flies the MuJoCo plants and eq. (6)
         raise UnknownNameError("plant", spec.plant, tuple(PLANTS))
     unused = [name for name, value in (("gains", spec.gains), ("set_gains", spec.set_gains), ("faults", spec.faults), ("python_loop", spec.python_loop),
                                        ("record_signals", spec.record_signals)) if value]  # fmt: skip

@@ -34,6 +34,7 @@ the vehicle seed and, where an episode failed, the flight's failure dict.
 
 from __future__ import annotations
 
+import copy
 from typing import Any
 
 import mujoco
@@ -44,18 +45,17 @@ from quadctl.bounds import check_num_envs, check_seed, check_threads
 from quadctl.controllers.inner import INNER, complete_attitude, complete_rates
 from quadctl.env.gym import SEED_RANGE, env_spec
 from quadctl.env.levels import load
-from quadctl.env.physics import ADDRESS_SLOTS, MJ_STEP_ADDRESS, _float64_at, eq6_substeps, mujoco_addresses, mujoco_substeps
+from quadctl.env.physics import ADDRESS_SLOTS, MJ_STEP_ADDRESS, _float64_at, _uint8_at, eq6_substeps, mujoco_addresses, mujoco_substeps
 from quadctl.env.task import PLANTS, normalized_action, observe, observe_eq6
 from quadctl.errors import ConfigError, require
 from quadctl.extras import require_extra
 from quadctl.flight.record import failure_dict, failure_of
 from quadctl.frames import euler_to_quat
-from quadctl.model import build_model
 from quadctl.njit import njit
 from quadctl.params import VEHICLE_BODY, params_from_model
 from quadctl.plant.analytic import Eq6Plant
 from quadctl.plant.base import clamp_command
-from quadctl.plant.mujoco_plant import MJ_STEP, mujoco_measure, reset_error
+from quadctl.plant.mujoco_plant import MJ_STEP, compiled_model, mujoco_measure, reset_error
 from quadctl.plant.sensors import READOUT_SIZE
 from quadctl.runner import vehicle_for_flight
 from quadctl.state import REFERENCE
@@ -74,6 +74,16 @@ _DPSI = REFERENCE.dpsi
 def mujoco_view(address, n):
     """``n`` float64 of an ``MjData`` array at ``address`` (:func:`quadctl.env.physics.mujoco_addresses`)."""
     return carray(_float64_at(address), n)
+
+
+@njit(cache=True, nogil=True, inline="always")
+def patch_model(addresses, sizes, offsets, values):
+    """The vehicle's bytes of the shared model's patched arrays (:class:`SharedModel`) written in."""
+    for f in range(sizes.shape[0]):
+        target = carray(_uint8_at(addresses[f]), sizes[f])
+        o = offsets[f]
+        for b in range(sizes[f]):
+            target[b] = values[o + b]
 
 
 @njit(cache=True, nogil=True, inline="always")
@@ -110,7 +120,7 @@ def _episode_end(i, start_failed, physics_code, code, k, steps, terminated, trun
 
 @njit(cache=True, nogil=True)
 def step_mujoco(lo, hi, actions, stepping, flags, mid, half, lower, upper, inner_mem, inner_par, refs, ahead, tables, table_of, rows,
-                scale, addresses, clocks, ks, work, obs, rewards, codes, physics_codes, start_failed, terminated, truncated, mj_step_address):  # fmt: skip
+                patch_at, patch_sizes, patch_offsets, patch, scale, addresses, clocks, ks, work, obs, rewards, codes, physics_codes, start_failed, terminated, truncated, mj_step_address):  # fmt: skip
     """One control step of the MuJoCo vehicles ``lo``..``hi - 1`` whose ``stepping`` is set (module
     doc); ``flags``: (normalize, level, substeps, xfrc, steps of an episode). Writes their observation,
     reward, divergence and reset codes, terminated and truncated (False, reward 0 where not
@@ -136,6 +146,7 @@ def step_mujoco(lo, hi, actions, stepping, flags, mid, half, lower, upper, inner
             return -(i + 1)
         for c in range(4):
             ctrl[c] = clamped[c]
+        patch_model(patch_at[i], patch_sizes, patch_offsets, patch[i])
         rows[i], physics_codes[i] = mujoco_substeps(a, tables[table_of[i]], rows[i], substeps, scale[i], xfrc, clocks[i], mj_step_address)
         ks[i] += 1
         codes[i], rewards[i] = observe(pose, twist, force, refs, ks[i], ahead, work[i], obs[i])
@@ -177,6 +188,66 @@ def _forward_without_actuation(model: mujoco.MjModel, data: mujoco.MjData) -> No
         mujoco.mj_forward(model, data)
     finally:
         model.opt.disableflags = flags
+
+
+class SharedModel:
+    """One ``MjModel`` (a copy per thread) for every vehicle of a vector environment.
+
+    Two vehicles of one family compile to models of one structure that differ in a few arrays: the
+    body's mass and inertia and what MuJoCo derives from them (``body_mass``, ``body_inertia``,
+    ``body_subtreemass``, ``body_invweight0``, ``dof_M0``, ``dof_invweight0``, ``dof_damping``,
+    ``actuator_acc0`` for the paper's inertia draw). :meth:`values` keeps a vehicle's bytes of every
+    array that differs from the first vehicle's model (found by comparing all of them, byte for byte);
+    :func:`patch_model` writes them into the shared model before each of its physics steps, so the
+    shared model *is* that vehicle's model for the step (the bitwise tests check it). A vehicle that
+    differs in an array no vehicle differed in before adds that array (:meth:`differing`)."""
+
+    def __init__(self, base: mujoco.MjModel, copies: int) -> None:
+        self.models = [base] + [copy.copy(base) for _ in range(copies - 1)]
+        names = []
+        for name in dir(base):
+            if name.startswith("_"):
+                continue
+            value = getattr(base, name, None)
+            if isinstance(value, np.ndarray) and value.flags.c_contiguous:
+                names.append(name)
+        self._names = tuple(names)
+        self._base = {name: getattr(base, name).tobytes() for name in names}
+        self._shapes = {name: getattr(base, name).shape for name in names}
+        self.fields: list[str] = []
+
+    def differing(self, model: mujoco.MjModel) -> list[str]:
+        """The arrays of ``model`` that differ from the base model's and are not patched yet."""
+        new = []
+        for name in self._names:
+            value = getattr(model, name)
+            if value.shape != self._shapes[name]:
+                raise AssertionError(f"the vehicles' models differ in structure ({name}): one MjModel cannot fly them")
+            if name not in self.fields and value.tobytes() != self._base[name]:
+                new.append(name)
+        return new
+
+    def layout(self) -> tuple[np.ndarray, np.ndarray]:
+        """(bytes, offsets) of the patched arrays in a row of :meth:`values`."""
+        sizes = np.array([len(self._base[name]) for name in self.fields], dtype=np.int64)
+        return sizes, np.concatenate([[0], np.cumsum(sizes)[:-1]]).astype(np.int64) if len(sizes) else np.zeros(0, dtype=np.int64)
+
+    def values(self, model: mujoco.MjModel) -> np.ndarray:
+        """The bytes of the patched arrays of ``model``, in :meth:`layout`'s order."""
+        parts = [np.frombuffer(getattr(model, name).tobytes(), dtype=np.uint8) for name in self.fields]
+        return np.concatenate(parts) if parts else np.zeros(0, dtype=np.uint8)
+
+    def addresses(self, copy_index: int) -> np.ndarray:
+        """Where the patched arrays sit in model copy ``copy_index``."""
+        model = self.models[copy_index]
+        return np.array([getattr(model, name).ctypes.data for name in self.fields], dtype=np.int64)
+
+    def write(self, copy_index: int, values: np.ndarray) -> None:
+        """:func:`patch_model` from Python (a reset's forward)."""
+        model = self.models[copy_index]
+        sizes, offsets = self.layout()
+        for name, size, offset in zip(self.fields, sizes, offsets):
+            getattr(model, name).reshape(-1).view(np.uint8)[:] = values[offset : offset + size]
 
 
 class TrackVectorEnv(VectorEnv):
@@ -259,8 +330,15 @@ class TrackVectorEnv(VectorEnv):
             self._work6, self._readout, self._wanted = np.zeros((n, 5, 12)), np.zeros((n, READOUT_SIZE)), np.zeros(1)
             self._plants: list[Eq6Plant | None] = [None] * n
         else:
-            self._models: dict[Any, mujoco.MjModel] = {}
-            self._data: list[mujoco.MjData | None] = [None] * n
+            bounds = np.linspace(0, n, self.threads + 1).round().astype(np.int64)
+            self._copy_of = np.searchsorted(bounds[1:], np.arange(n), side="right")  # the thread (model copy) of each vehicle
+            base = compiled_model("body", vehicle_for_flight(self._nominal, inertia_variation=self._options["inertia_variation"],
+                                                             mass_variation=self._options["mass_variation"], seed=int(spec.seed)), self._physics_dt)[0]  # fmt: skip
+            self._shared = SharedModel(base, self.threads)
+            self._patch = np.zeros((n, 0), dtype=np.uint8)
+            self._patch_at = np.zeros((n, 0), dtype=np.int64)
+            self._patch_sizes, self._patch_offsets = self._shared.layout()
+            self._data = [mujoco.MjData(base) for _ in range(n)]
             self._views: list[tuple[np.ndarray, ...] | None] = [None] * n
             self._addresses = np.zeros((n, len(ADDRESS_SLOTS)), dtype=np.int64)
             self._scale = np.zeros((n, 6))
@@ -274,18 +352,7 @@ class TrackVectorEnv(VectorEnv):
         self.single_observation_space = spaces.Box(-np.inf, np.inf, (size,), np.float64)
         self.action_space = batch_space(self.single_action_space, n)
         self.observation_space = batch_space(self.single_observation_space, n)
-        t = task
-        common = (self._stepping, self._flags, self._mid, self._half, self._lower, self._upper, self._inner_mem, self._inner_par, t.references, t.ahead,
-                  self._tables, self._table_of, self._rows)  # fmt: skip
-        if self._eq6:
-            rest = (self._x, self._u, self._d, self._constants, self._h, self._work6, self._clocks, self._readout, self._wanted, self._ks, self._work,
-                    self._obs, self._rewards, self._codes, self._start_failed, self._terminated, self._truncated)  # fmt: skip
-            self._kernel = step_eq6
-        else:
-            rest = (self._scale, self._addresses, self._clocks, self._ks, self._work, self._obs, self._rewards, self._codes, self._physics_codes,
-                    self._start_failed, self._terminated, self._truncated, MJ_STEP_ADDRESS)  # fmt: skip
-            self._kernel = step_mujoco
-        self._kernel_args = (*common, *rest)  # the kernel's arrays, in place for the environment's life
+        self._bind_kernel()
         self._gang = None
         if self.threads > 1:
             from quadctl.executor.gang import Gang
@@ -294,18 +361,36 @@ class TrackVectorEnv(VectorEnv):
             bounds = np.linspace(0, n, self.threads + 1).round().astype(np.int64)
             self._slices = list(zip(bounds[:-1].tolist(), bounds[1:].tolist()))
 
+    def _bind_kernel(self) -> None:
+        """The kernel's arrays, in place for the environment's life (bound again when the shared
+        model's patch grows)."""
+        t = self.task
+        common = (self._stepping, self._flags, self._mid, self._half, self._lower, self._upper, self._inner_mem, self._inner_par, t.references, t.ahead,
+                  self._tables, self._table_of, self._rows)  # fmt: skip
+        if self._eq6:
+            rest = (self._x, self._u, self._d, self._constants, self._h, self._work6, self._clocks, self._readout, self._wanted, self._ks, self._work,
+                    self._obs, self._rewards, self._codes, self._start_failed, self._terminated, self._truncated)  # fmt: skip
+            self._kernel = step_eq6
+        else:
+            rest = (self._patch_at, self._patch_sizes, self._patch_offsets, self._patch, self._scale, self._addresses, self._clocks, self._ks, self._work, self._obs, self._rewards, self._codes, self._physics_codes,
+                    self._start_failed, self._terminated, self._truncated, MJ_STEP_ADDRESS)  # fmt: skip
+            self._kernel = step_mujoco
+        self._kernel_args = (*common, *rest)
+
     # --- memory, before anything is built -------------------------------------------------------
     def _vehicle_bytes(self, first: Any, task: Any, per_vehicle_tables: bool) -> int:
-        """One vehicle's state: its MuJoCo data (the buffer and the arena pages a step uses) and model
-        (a vehicle of its own draw), its disturbance table where stages draw it per vehicle, its rows of
-        the kernel's arrays."""
+        """One vehicle's state: its MuJoCo data (the buffer and the arena pages a step uses; the model
+        is shared, :class:`SharedModel`, its patched arrays counted whole), its disturbance table where
+        stages draw it per vehicle, its rows of the kernel's arrays."""
         arrays = 8 * (3 * task.observation_size + 64 + len(INNER) + 5 * 12 + READOUT_SIZE)
         table = task.disturbances.nbytes if per_vehicle_tables else 0
         if self._eq6:
             return arrays + table
         data = first.physics.data.ptr
         model = first.physics.model.ptr
-        return arrays + table + int(data.nbuffer) + 16 * 4096 + int(model.nbuffer)
+        patch = sum(getattr(model, name).nbytes for name in ("body_mass", "body_inertia", "body_subtreemass", "body_invweight0", "dof_M0",
+                                                             "dof_invweight0", "dof_damping", "actuator_acc0"))  # fmt: skip
+        return arrays + table + int(data.nbuffer) + 16 * 4096 + 2 * patch
 
     # --- vehicles -------------------------------------------------------------------------------
     def _fly_vehicle(self, i: int, seed: int) -> None:
@@ -323,23 +408,31 @@ class TrackVectorEnv(VectorEnv):
             self._constants[i] = plant.constants
             self._lower[i], self._upper[i] = plant.params.limits.lower(), plant.params.limits.upper()
             return
-        model = self._models.get(vehicle)
-        if model is None:
-            model = build_model("body", params=vehicle, timestep=self._physics_dt)[0]
-            self._models[vehicle] = model
-            used = set(self._vehicles)
-            for kept in [v for v in self._models if v not in used]:  # a vehicle no sub-environment flies any more
-                del self._models[kept]
-        data = mujoco.MjData(model)
-        self._data[i] = data
+        model = compiled_model("body", vehicle, self._physics_dt)[0]
+        shared = self._shared
+        new = shared.differing(model)
+        if new:  # an array no vehicle differed in before: patched from now on, for every vehicle
+            shared.fields += new
+            self._patch_sizes, self._patch_offsets = shared.layout()
+            self._patch = np.zeros((self.num_envs, int(self._patch_sizes.sum())), dtype=np.uint8)
+            self._patch_at = np.stack([shared.addresses(int(c)) for c in self._copy_of])
+            for j, other in enumerate(self._vehicles):
+                if other is not None and j != i:
+                    self._patch[j] = shared.values(compiled_model("body", other, self._physics_dt)[0])
+            if hasattr(self, "_kernel_args"):
+                self._bind_kernel()
+        self._patch[i] = shared.values(model)
+        data = self._data[i]
         params = params_from_model(model)
         body = model.body(VEHICLE_BODY)
         joint = int(body.jntadr[0])
         q, v = int(model.jnt_qposadr[joint]), int(model.jnt_dofadr[joint])
         pose, twist = data.qpos[q : q + 7], data.qvel[v : v + 6]
         wrench = data.xfrc_applied[int(body.id)] if self._wrench == "xfrc" else data.qfrc_applied[v : v + 6]
-        self._views[i] = (model, data, pose, twist, data.actuator_force)
-        self._addresses[i] = mujoco_addresses(model, data, pose, twist, wrench)
+        copy_index = int(self._copy_of[i])
+        shared_model = shared.models[copy_index]
+        self._views[i] = (copy_index, data, pose, twist, data.actuator_force)
+        self._addresses[i] = mujoco_addresses(shared_model, data, pose, twist, wrench)
         jxx, jyy, jzz = params.inertia
         self._scale[i] = [params.mass] * 3 + [jxx, jyy, jzz]
         self._lower[i], self._upper[i] = model.actuator_ctrlrange[:, 0], model.actuator_ctrlrange[:, 1]
@@ -360,7 +453,9 @@ class TrackVectorEnv(VectorEnv):
             self._x[i], self._u[i], self._d[i] = plant.x, 0.0, 0.0
             code, _ = observe_eq6(self._x[i], self._u[i], task.references, 0, task.ahead, self._work[i], self._obs[i])
         else:
-            model, data, qpose, twist, force = self._views[i]
+            copy_index, data, qpose, twist, force = self._views[i]
+            self._shared.write(copy_index, self._patch[i])  # the shared model is vehicle i's for its reset
+            model = self._shared.models[copy_index]
             mujoco.mj_resetData(model, data)
             _forward_without_actuation(model, data)
             qpose[0:3] = pose[:3]

@@ -96,12 +96,12 @@ def test_vector_is_n_single_environments_bit_for_bit(plant):
 @pytest.mark.parametrize(
     "kwargs",
     [
-        dict(action="rates", normalize_actions=True),
+        dict(action="rates", normalize_actions=True, mass_variation=0.1),
         dict(action="attitude", plant="analytic"),
         dict(normalize_actions=True, plant="analytic", start="reference", inertia_variation=0.0, mass_variation=0.1),
         dict(physics_dt=0.0045, control_dt=0.009, disturbance_scale=1.5, randomize_vehicle=False),
     ],
-    ids=["rates-normalized", "attitude-eq6", "eq6-normalized-reference-mass", "two-substeps-same-vehicle"],
+    ids=["rates-normalized-mass", "attitude-eq6", "eq6-normalized-reference-mass", "two-substeps-same-vehicle"],
 )
 def test_levels_normalized_actions_and_timing_are_the_single_environments(kwargs):
     normalize = kwargs.get("normalize_actions", False)
@@ -186,10 +186,15 @@ def test_one_seed_in_same_numbers_out():
     assert not all(np.array_equal(x, y) for x, y in zip(first, run(a, 6)))
 
 
-def test_vehicles_share_a_model_where_the_draw_is_nominal():
-    venv = vector(4, scenario=TINY, inertia_variation=0.0).unwrapped
-    assert len(venv._models) == 1 and len({id(d) for d in venv._data}) == 4
-    assert len(vector(4, scenario=TINY).unwrapped._models) == 4  # the paper's 30 % inertia draw: a vehicle each
+def test_every_vehicle_flies_on_one_model():
+    """N MjData of one MjModel (a copy per thread): a nominal draw patches nothing; the paper's
+    inertia draw patches the arrays MuJoCo derives from mass and inertia, each vehicle's bytes written
+    in before its steps (the bitwise tests above fly them)."""
+    nominal = vector(4, scenario=TINY, inertia_variation=0.0).unwrapped
+    assert len(nominal._shared.models) == 1 and len({id(d) for d in nominal._data}) == 4 and nominal._shared.fields == []
+    drawn = vector(4, scenario=TINY, threads=2).unwrapped
+    assert len(drawn._shared.models) == 2 and {"body_inertia", "dof_M0"} <= set(drawn._shared.fields) and "body_mass" not in drawn._shared.fields
+    assert len({bytes(row) for row in drawn._patch}) == 4  # four vehicles, four sets of bytes
 
 
 def one_line(exc_info):
