@@ -35,6 +35,7 @@ the vehicle seed and, where an episode failed, the flight's failure dict.
 from __future__ import annotations
 
 import copy
+import weakref
 from typing import Any
 
 import mujoco
@@ -358,6 +359,7 @@ class TrackVectorEnv(VectorEnv):
             from quadctl.executor.gang import Gang
 
             self._gang = Gang(self.threads)
+            self._release = weakref.finalize(self, self._gang.release)  # an environment never closed ends its threads too
             bounds = np.linspace(0, n, self.threads + 1).round().astype(np.int64)
             self._slices = list(zip(bounds[:-1].tolist(), bounds[1:].tolist()))
 
@@ -574,6 +576,7 @@ class TrackVectorEnv(VectorEnv):
 
     def close_extras(self, **kwargs: Any) -> None:
         if self._gang is not None:
+            self._release.detach()
             self._gang.close()
             self._gang = None
 

@@ -64,6 +64,11 @@ class Gang:
             if error is not None:
                 raise error
 
+    def release(self) -> None:
+        """Tell the kept threads to end, without waiting (what a garbage-collected owner calls)."""
+        for box in self._inboxes:
+            box.put(None)
+
     def close(self) -> None:
         """End the kept threads (after the round in progress)."""
         with self._lock:

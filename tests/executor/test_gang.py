@@ -24,12 +24,13 @@ def test_a_round_runs_each_function_once_on_its_own_thread_and_returns_after_all
         return run
 
     with Gang(2) as gang:
+        kept = gang._threads
         for _ in range(50):
             gang.run([part(0), part(1)])
         assert len(seen) == 100 and sorted(j for j, _ in seen) == [0] * 50 + [1] * 50
         assert {name for j, name in seen if j == 0} == {threading.current_thread().name}  # the first on the caller's thread
         assert {name for j, name in seen if j == 1} == {"quadctl-gang-1"}
-    assert not any(t.name == "quadctl-gang-1" for t in threading.enumerate())  # closed: the kept thread ended
+    assert not any(t.is_alive() for t in kept)  # closed: the kept thread ended
 
 
 def test_an_exception_in_a_round_is_raised_after_the_round():
