@@ -28,7 +28,10 @@ dm_control physics step it stands on; the target is to keep it under ``Physics.s
 (:mod:`quadctl.env.vector`) for N = 1, 8, 64, 512 on both plants (MuJoCo and eq. (6)), serial and on
 ``--threads`` threads, beside Gymnasium's ``SyncVectorEnv`` (N = 8) and ``AsyncVectorEnv`` (N = 2)
 over the single environment and the bare ``mj_step`` Python loop (each of ``repeats`` rounds times
-several loops; the least is kept), all in one run, a hover action held. Each row's env-steps/s is by
+several loops; the least is kept), all in one run, a hover action held. The hover held open-loop
+diverges after a few seconds of the scenario's disturbances and the episode autoresets: every row
+keeps its vehicles (``randomize_vehicle=False``), so a reset costs a reset, not the compilation of a
+new vehicle's model (milliseconds, on every row alike), and the rows measure stepping. Each row's env-steps/s is by
 wall time; its cost per env-step by CPU time (``time.process_time``: every thread of this process,
 so a threaded row's cost is the work of both threads, and other processes on the shared cores do
 not count; ``AsyncVectorEnv``'s work is in its worker processes: wall time); the ratio is that cost
@@ -191,7 +194,7 @@ def measure_vector(*, scenario: str = "2", repeats: int = 3, threads: int = 2, s
 
     def vector_row(plant: str, n: int, workers: int) -> Callable[[], int]:
         venv = gymnasium.make_vec(qe.GYM_ID, num_envs=n, vectorization_mode="vector_entry_point", scenario=scenario, plant=plant,
-                                  threads=min(workers, n))  # fmt: skip
+                                  randomize_vehicle=False, threads=min(workers, n))  # fmt: skip
         venv.reset(seed=0)
         actions = np.tile([hover, 0.0, 0.0, 0.0], (n, 1))
         count = max(20, env_steps // n)
@@ -205,7 +208,7 @@ def measure_vector(*, scenario: str = "2", repeats: int = 3, threads: int = 2, s
         return run
 
     def gym_row(kind: str, plant: str, n: int) -> tuple[Callable[[], int], Any]:
-        venv = gymnasium.make_vec(qe.GYM_ID, num_envs=n, vectorization_mode=kind, scenario=scenario, plant=plant)
+        venv = gymnasium.make_vec(qe.GYM_ID, num_envs=n, vectorization_mode=kind, scenario=scenario, plant=plant, randomize_vehicle=False)
         venv.reset(seed=0)
         actions = np.tile([hover, 0.0, 0.0, 0.0], (n, 1))
         count = max(20, env_steps // (20 * n))

@@ -43,7 +43,7 @@ from quadctl.frames import body_rates_from_euler_rates, euler_to_quat, quat_to_e
 from quadctl.model import PAPER_TIMESTEP, build_model
 from quadctl.params import VEHICLE_BODY, VehicleParams, params_from_model
 from quadctl.plant.analytic import Eq6Plant, _eq6_disturb, _eq6_physics
-from quadctl.plant.mujoco_plant import _BAD, MJ_STEP, WRENCHES, mujoco_measure, reset_code, reset_error, write_body_wrench, write_wrench_at
+from quadctl.plant.mujoco_plant import MJ_STEP, WRENCHES, warning_code, mujoco_measure, reset_code, reset_error, write_body_wrench, write_wrench_at
 
 with warnings.catch_warnings():
     # dm_control picks its OpenGL backend when first imported; without a display its glfw probe
@@ -161,9 +161,9 @@ def mujoco_substeps(addresses, table, row, nstep, scale, xfrc, clock, mj_step_ad
         row = _write_row(table, row, scale, pose, wrench, xfrc)
         _call_at(mj_step_address, addresses[_MODEL], addresses[_DATA])
         clock[0] += 1.0
-        for i in range(len(_BAD)):
-            if warn[_WARNING_STRIDE * _BAD[i]] > 0:
-                return row, i + 1
+        code = warning_code(warn, _WARNING_STRIDE)  # the flight's own check
+        if code:
+            return row, code
     return row, 0
 
 

@@ -16,9 +16,9 @@ the control step's physics steps with their disturbance rows (:func:`quadctl.env
 ``xfrc_applied`` or ``qfrc_applied`` written as the flight's plant writes them, MuJoCo's ``mj_step``
 through the shared library as the compiled flight calls it, the plant's reset check;
 :func:`quadctl.env.physics.eq6_substeps` on the analytic plant), then the read-out, observation,
-reward and divergence code (``observe``, ``observe_eq6``). On MuJoCo the N vehicles are N ``MjData``,
-one per vehicle, of one ``MjModel`` per distinct vehicle (all of one model when the vehicle draw is
-nominal: ``inertia_variation=0``, ``mass_variation=0``); on eq. (6) rows of per-vehicle arrays.
+reward and divergence code (``observe``, ``observe_eq6``). On MuJoCo the N vehicles are N ``MjData``
+of one ``MjModel`` (a copy per thread), each vehicle's few differing arrays written into it before
+its steps (:class:`SharedModel`); on eq. (6) rows of per-vehicle arrays.
 ``threads`` > 1 splits the N vehicles over that many threads (the executor's
 :class:`~quadctl.executor.gang.Gang`), each running the same kernel on its own slice.
 

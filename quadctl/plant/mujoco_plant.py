@@ -126,8 +126,14 @@ def _physics(a, mj_step):
     ptr, warn = a[8], a[9]
     mj_step(ptr[0], ptr[1])
     a[7][0] += 1.0
+    return warning_code(warn, 1)
+
+
+@njit(cache=True, inline="always")
+def warning_code(warn, stride):
+    """:func:`reset_code` compiled, on MuJoCo's warning counters ``warn`` (counter w at ``stride`` w)."""
     for i in range(len(_BAD)):
-        if warn[_BAD[i]] > 0:
+        if warn[stride * _BAD[i]] > 0:
             return i + 1
     return 0
 
