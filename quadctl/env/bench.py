@@ -228,8 +228,9 @@ def measure_vector(*, scenario: str = "2", repeats: int = 3, threads: int = 2, s
     for plant, label in plants:  # Gymnasium's first: AsyncVectorEnv forks, best before the large vectors exist
         rows[f"{label} SyncVectorEnv N={sync_envs}"], venv = gym_row("sync", plant, sync_envs)
         closing.append(venv)
-        rows[f"{label} AsyncVectorEnv N={async_envs}"], venv = gym_row("async", plant, async_envs)
-        closing.append(venv)
+        if async_envs:
+            rows[f"{label} AsyncVectorEnv N={async_envs}"], venv = gym_row("async", plant, async_envs)
+            closing.append(venv)
     for plant, label in plants:
         for n in sizes:
             rows[f"{label} vector N={n}"] = vector_row(plant, n, 1)

@@ -538,6 +538,18 @@ def test_bench_runs():
     assert "the wrapper's own overhead" in format_table(us)
 
 
+def test_vector_bench_runs():
+    """python -m quadctl.env.bench --vector on a budget of a few vector steps (no AsyncVectorEnv)."""
+    from quadctl.env.bench import format_vector_table, measure_vector
+
+    us = measure_vector(repeats=1, threads=1, sizes=(1, 2), env_steps=40, sync_envs=2, async_envs=0)
+    assert set(us) == {"mj_step (bare Python loop)", "eq. (6) SyncVectorEnv N=2", "MuJoCo SyncVectorEnv N=2", "eq. (6) vector N=1", "eq. (6) vector N=2",
+                       "MuJoCo vector N=1", "MuJoCo vector N=2"}  # fmt: skip
+    assert all(row["cpu_us"] > 0 and row["wall_us"] > 0 for row in us.values())
+    table = format_vector_table(us)
+    assert "| MuJoCo vector N=2 |" in table and "less CPU per env-step than SyncVectorEnv" in table
+
+
 # --- the viewer ------------------------------------------------------------------------------------
 def test_the_viewer_draws_the_reference_path_and_its_camera_follows_the_vehicle():
     """No window needed: the scene callback quadctl view gives dm_control adds the scenario's reference
