@@ -138,7 +138,12 @@ def _wrap(a):
 def observe(pose, twist, force, refs, k, ahead, w, obs):
     """One step's read-out on a MuJoCo vehicle: the measured State (``mujoco_measure``, as a flight)
     and :func:`observe_state` of it, with the free joint's quaternion and body rates."""
-    s = np.empty(12)
+    return observe_into(pose, twist, force, refs, k, ahead, w, obs, np.empty(12))
+
+
+@njit(cache=True, nogil=True)
+def observe_into(pose, twist, force, refs, k, ahead, w, obs, s):
+    """:func:`observe` with the measured State written into ``s`` (no allocation: the vector kernel)."""
     mujoco_measure(pose, twist, s)
     return observe_state(s, pose[3], pose[4], pose[5], pose[6], twist[3], twist[4], twist[5], force, refs, k, ahead, w, obs)
 

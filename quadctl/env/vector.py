@@ -47,10 +47,11 @@ from quadctl.controllers.inner import INNER, complete_attitude, complete_rates
 from quadctl.env.gym import SEED_RANGE, env_spec
 from quadctl.env.levels import load
 from quadctl.env.physics import ADDRESS_SLOTS, MJ_STEP_ADDRESS, _float64_at, _uint8_at, eq6_substeps, mujoco_addresses, mujoco_substeps
-from quadctl.env.task import PLANTS, normalized_action, observe, observe_eq6
+from quadctl.env.task import PLANTS, normalized_action, observe, observe_eq6, observe_into
 from quadctl.errors import ConfigError, require
 from quadctl.extras import require_extra
 from quadctl.flight.record import failure_dict, failure_of
+from quadctl.flight.step import UNCOUNTED_OPTIONS
 from quadctl.frames import euler_to_quat
 from quadctl.njit import njit
 from quadctl.params import VEHICLE_BODY, params_from_model
@@ -69,12 +70,6 @@ from gymnasium.vector.utils import batch_space  # noqa: E402
 
 _LEVEL_CODES = {"wrench": 0, "rates": 1, "attitude": 2}
 _DPSI = REFERENCE.dpsi
-
-
-@njit(cache=True, nogil=True, inline="always")
-def mujoco_view(address, n):
-    """``n`` float64 of an ``MjData`` array at ``address`` (:func:`quadctl.env.physics.mujoco_addresses`)."""
-    return carray(_float64_at(address), n)
 
 
 @njit(cache=True, nogil=True, inline="always")
@@ -119,8 +114,8 @@ def _episode_end(i, start_failed, physics_code, code, k, steps, terminated, trun
     return 1 if (term or trunc) else 0
 
 
-@njit(cache=True, nogil=True)
-def step_mujoco(lo, hi, actions, stepping, flags, mid, half, lower, upper, inner_mem, inner_par, refs, ahead, tables, table_of, rows,
+@njit(cache=True, nogil=True)  # counted: numba's carray (the MjData views) needs reference counts
+def step_mujoco(lo, hi, actions, scratch, stepping, flags, mid, half, lower, upper, inner_mem, inner_par, refs, ahead, tables, table_of, rows,
                 patch_at, patch_sizes, patch_offsets, patch, scale, addresses, clocks, ks, work, obs, rewards, codes, physics_codes, start_failed, terminated, truncated, mj_step_address):  # fmt: skip
     """One control step of the MuJoCo vehicles ``lo``..``hi - 1`` whose ``stepping`` is set (module
     doc); ``flags``: (normalize, level, substeps, xfrc, steps of an episode). Writes their observation,
@@ -128,17 +123,17 @@ def step_mujoco(lo, hi, actions, stepping, flags, mid, half, lower, upper, inner
     stepping); the number of episodes that ended, or -(i + 1) if the inner loops made vehicle i's
     command NaN (its code -channel; the vehicles after it not stepped)."""
     normalize, level, substeps, xfrc, steps = flags[0] != 0, flags[1], flags[2], flags[3] != 0, flags[4]
-    s, u, clamped = np.zeros(12), np.empty(4), np.empty(4)
+    s, u, clamped = scratch[0:12], scratch[12:16], scratch[16:20]
     ended = 0
     for i in range(lo, hi):
         if not stepping[i]:
             rewards[i], terminated[i], truncated[i] = 0.0, False, False
             continue
         a = addresses[i]
-        pose = mujoco_view(a[2], 7)
-        twist = mujoco_view(a[3], 6)
-        ctrl = mujoco_view(a[5], 4)
-        force = mujoco_view(a[6], 4)
+        pose = carray(_float64_at(a[2]), 7)  # the MjData arrays of mujoco_addresses, in place
+        twist = carray(_float64_at(a[3]), 6)
+        ctrl = carray(_float64_at(a[5]), 4)
+        force = carray(_float64_at(a[6]), 4)
         if level != 0:
             mujoco_measure_view(pose, twist, s)
         channel = vehicle_command(actions[i], normalize, mid, half, level, inner_mem[i], inner_par, s, refs[ks[i], _DPSI], lower[i], upper[i], u, clamped)
@@ -150,18 +145,18 @@ def step_mujoco(lo, hi, actions, stepping, flags, mid, half, lower, upper, inner
         patch_model(patch_at[i], patch_sizes, patch_offsets, patch[i])
         rows[i], physics_codes[i] = mujoco_substeps(a, tables[table_of[i]], rows[i], substeps, scale[i], xfrc, clocks[i], mj_step_address)
         ks[i] += 1
-        codes[i], rewards[i] = observe(pose, twist, force, refs, ks[i], ahead, work[i], obs[i])
+        codes[i], rewards[i] = observe_into(pose, twist, force, refs, ks[i], ahead, work[i], obs[i], s)
         ended += _episode_end(i, start_failed, physics_codes[i], codes[i], ks[i], steps, terminated, truncated)
     return ended
 
 
-@njit(cache=True, nogil=True)
-def step_eq6(lo, hi, actions, stepping, flags, mid, half, lower, upper, inner_mem, inner_par, refs, ahead, tables, table_of, rows,
+@njit(cache=True, nogil=True, **UNCOUNTED_OPTIONS)  # without reference counts: its views cost more than eq. (6)
+def step_eq6(lo, hi, actions, scratch, stepping, flags, mid, half, lower, upper, inner_mem, inner_par, refs, ahead, tables, table_of, rows,
              x, u_held, d_held, constants, h, work6, clocks, readout, wanted, ks, work, obs, rewards, codes, start_failed, terminated, truncated):  # fmt: skip
     """:func:`step_mujoco` on the analytic plant: row i of ``x``, ``u_held``, ``d_held``,
     ``constants``, ``work6``, ``clocks``, ``readout`` are vehicle i's :class:`Eq6Plant` arrays."""
     normalize, level, substeps, steps = flags[0] != 0, flags[1], flags[2], flags[4]
-    u, clamped, nowhere = np.empty(4), np.empty(4), np.empty(0)
+    u, clamped, nowhere = scratch[12:16], scratch[16:20], scratch[20:20]
     ended = 0
     for i in range(lo, hi):
         if not stepping[i]:
@@ -353,6 +348,7 @@ class TrackVectorEnv(VectorEnv):
         self.single_observation_space = spaces.Box(-np.inf, np.inf, (size,), np.float64)
         self.action_space = batch_space(self.single_action_space, n)
         self.observation_space = batch_space(self.single_observation_space, n)
+        self._scratch = np.zeros((self.threads, 20))  # each thread's working arrays (the kernels allocate nothing)
         self._bind_kernel()
         self._gang = None
         if self.threads > 1:
@@ -543,11 +539,11 @@ class TrackVectorEnv(VectorEnv):
 
     def _run(self, a: np.ndarray) -> int:
         if self._gang is None:
-            return int(self._kernel(0, self.num_envs, a, *self._kernel_args))
+            return int(self._kernel(0, self.num_envs, a, self._scratch[0], *self._kernel_args))
         ended = [0] * len(self._slices)
 
         def part(j: int, lo: int, hi: int) -> None:
-            ended[j] = int(self._kernel(lo, hi, a, *self._kernel_args))
+            ended[j] = int(self._kernel(lo, hi, a, self._scratch[j], *self._kernel_args))
 
         self._gang.run([(lambda j=j, lo=lo, hi=hi: part(j, lo, hi)) for j, (lo, hi) in enumerate(self._slices)])
         nan = [e for e in ended if e < 0]
