@@ -360,8 +360,18 @@ def test_reward_kernel_is_rewards_tolerance_at_every_step():
         dict(start="reference", seed=3, mass_variation=0.1),
         dict(physics_dt=0.0045, control_dt=0.009, disturbance_scale=1.3, disturbance_time_shift=0.5, start_offset=(0.1, -0.1, 0.2, 0.05, 0.0, 0.3)),
         dict(plant="mujoco-generalized", physics_dt=0.0045, control_dt=0.009),
+        dict(plant="analytic"),
+        dict(plant="analytic", physics_dt=0.0045, control_dt=0.009, start="reference", seed=3, disturbance_scale=1.3),
     ],
-    ids=["paper-timing", "control-2x-physics", "reference-start-mass", "physics-half-disturbances-offset", "generalized-wrench"],
+    ids=[
+        "paper-timing",
+        "control-2x-physics",
+        "reference-start-mass",
+        "physics-half-disturbances-offset",
+        "generalized-wrench",
+        "eq6",
+        "eq6-physics-half-reference-start",
+    ],  # fmt: skip
 )
 def test_policy_flies_the_flight_of_fly(controller, kwargs):
     episode, flight = fly_both(controller, **kwargs)
@@ -387,7 +397,7 @@ def test_environment_stages_and_duration_are_the_flights():
 
     with pytest.raises(ConfigError, match="^stages of quadctl.env must be environment stages"):
         qe.load(TINY, stages=[SensorNoise(position=0.01)])
-    with pytest.raises(UnknownNameError, match="^unknown plant 'rotors'; valid: mujoco, mujoco-generalized$"):
+    with pytest.raises(UnknownNameError, match="^unknown plant 'rotors'; valid: mujoco, mujoco-generalized, analytic$"):
         qe.load(TINY, plant="rotors")
 
 
@@ -526,6 +536,18 @@ def test_bench_runs():
     us = measure(steps=60, repeats=1)
     assert set(us) >= {"mj_step", "Physics.step", "env.step", "quadctl fly (pid)"} and all(v > 0 for v in us.values())
     assert "the wrapper's own overhead" in format_table(us)
+
+
+def test_vector_bench_runs():
+    """python -m quadctl.env.bench --vector on a budget of a few vector steps (no AsyncVectorEnv)."""
+    from quadctl.env.bench import format_vector_table, measure_vector
+
+    us = measure_vector(repeats=1, threads=1, sizes=(1, 2), env_steps=40, sync_envs=2, async_envs=0)
+    assert set(us) == {"mj_step (bare Python loop)", "eq. (6) SyncVectorEnv N=2", "MuJoCo SyncVectorEnv N=2", "eq. (6) vector N=1", "eq. (6) vector N=2",
+                       "MuJoCo vector N=1", "MuJoCo vector N=2"}  # fmt: skip
+    assert all(row["cpu_us"] > 0 and row["wall_us"] > 0 for row in us.values())
+    table = format_vector_table(us)
+    assert "| MuJoCo vector N=2 |" in table and "less CPU per env-step than SyncVectorEnv" in table
 
 
 # --- the viewer ------------------------------------------------------------------------------------
