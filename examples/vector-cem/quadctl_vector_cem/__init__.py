@@ -31,7 +31,7 @@ import numpy as np
 import quadctl.env as qe
 from quadctl.atomic import atomic_path, write_text
 from quadctl.scenarios import get_scenario
-from quadctl.strict_json import strict
+from quadctl.report import strict
 
 #: The observation's parts the policy feeds back, in this order (13 numbers).
 FEATURES = ("position_error", "velocity_error", "euler", "body_rates", "yaw_error")
