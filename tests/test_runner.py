@@ -176,7 +176,7 @@ def test_every_controller_tracks_a_one_metre_step(controller, plant):
     assert np.all(np.abs(r.applied[:, 1:]) <= TAU_MAX + 1e-12) and np.all((r.applied[:, 0] >= 0) & (r.applied[:, 0] <= U1_MAX + 1e-12))
 
 
-# --- plants agree under the continuous compensator (issue 15, docs/paper-notes.md #8) ----------------
+# --- plants agree under the continuous compensator (docs/paper-notes.md #8) ----------------
 # Flights cut after the saturations that used to branch (scenario 1: the jump of x'_d at 2 pi; scenario
 # 2: the x saturation ending at 10.13 s and the stage change at 40 s). At `fast` (controller and physics
 # at 0.0009 s) MuJoCo's xfrc path and the Newton-Euler rigid body fly the same ESI to 4 digits and eq. (6)

@@ -1,4 +1,4 @@
-"""Issue 15 item 4: the baseline pathologies and the law changes that remove their causes
+"""The baseline pathologies and the law changes that remove their causes
 (docs/baselines.md): TSMC's cascade-sized guard and PID's braking loop (first round); TSMC's and
 FGTSMC's feasible attitude reference, FGTSMC's cascade-sized guard and their braking surface (second
 round). Unit tests check the closed forms; short flights per fix show the mechanism is the one named,
@@ -158,7 +158,7 @@ def test_tsmc_feasible_reference_limit_is_the_torque_limit_less_the_switching_te
 
 
 def _world_y_error(controller: str, name: str, duration: float, start: float, feasible: bool) -> float:
-    """max |y - y_d| after ``start`` s; ``feasible`` False: the law before issue 15's second round (the
+    """max |y - y_d| after ``start`` s; ``feasible`` False: the law before the second round (the
     linear command filter and the textbook surface; FGTSMC also its 1 mm position guard)."""
     from quadctl.resources import scenario_file
 
@@ -186,7 +186,7 @@ def test_fgtsmc_waypoints_dryden_departure_removed_by_the_feasible_reference():
 
 def test_the_kernels_one_pass_surfaces_are_the_value_and_drift_bit_for_bit():
     # The sliding kernel computes sigma and its drift (or equivalent) in one pass, beta |e|^r and
-    # sqrt(2 a |e|) once (issue 17): the same operations, so exactly the separate functions' numbers.
+    # sqrt(2 a |e|) once: the same operations, so exactly the separate functions' numbers.
     from quadctl.controllers.surfaces import (
         braking_nonsingular_equivalent, braking_nonsingular_surface, braking_nonsingular_value,
         braking_terminal_drift, braking_terminal_surface, braking_terminal_value,

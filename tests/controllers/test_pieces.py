@@ -539,7 +539,7 @@ def test_eq7_is_the_thrust_column_of_the_zyx_rotation(phi, theta, psi, u1):
 
 
 # --- the continuous form (docs/paper-notes.md #8) ----------------------------------------------------
-# The state of issue 15 where the printed form branches: scenario 2 at 0.0009 s, x leaving saturation at
+# The state where the printed form branches: scenario 2 at 0.0009 s, x leaving saturation at
 # 10.126 s with delta_hat_x = -0.226 and a ratio-term rate c + |p sigma|/|delta| + 1/2 = 3e5 1/s at
 # |delta| = 1.5e-5, i.e. |p sigma| = 4.5 (p = 1 on the position axes).
 ISSUE_DH, ISSUE_PS, ISSUE_DT, WIDTH = -0.226, 4.5, 0.0009, 0.1  # w = 0.05 of |U_x| <= 2
@@ -555,7 +555,7 @@ def _step(form, dh, p_sigma, delta, dt=ISSUE_DT, width=WIDTH):
 def test_continuous_compensator_is_continuous_in_delta_at_the_issue_state():
     """delta = +-1e-6 moves one step by O(1e-6) from delta = 0: the slope there is
     dt (1 + |p sigma| |delta_hat| / w^2) ~ 0.09 per unit delta. The printed form, from the same state,
-    jumps by ~0.2 between delta = 0 and delta = -1.5e-5 (the branch of issue 15)."""
+    jumps by ~0.2 between delta = 0 and delta = -1.5e-5 (the branch of docs/paper-notes.md #8)."""
     at_zero = _step("continuous", ISSUE_DH, ISSUE_PS, 0.0)
     for delta in (1e-6, -1e-6):
         check(f"continuous step, delta = {delta:g} vs 0", abs(_step("continuous", ISSUE_DH, ISSUE_PS, delta) - at_zero), 1e-6)

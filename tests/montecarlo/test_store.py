@@ -1,5 +1,5 @@
-"""Sweep directories lose nothing and mix nothing (issue 16): one test per defect of the issue that
-concerns ``quadctl montecarlo``, named after it, and the soak test (a sweep interrupted at random
+"""Sweep directories lose nothing and mix nothing: one test per promise of ``quadctl montecarlo``,
+named after it, and the soak test (a sweep interrupted at random
 moments by SIGINT, SIGTERM and SIGKILL ends with the table of the uninterrupted sweep).
 
 Flights are of a 3 s scenario file (a hold against a constant push), ~0.05 s each.
@@ -99,7 +99,7 @@ def count_flights(monkeypatch) -> list:
 
 
 # --- data loss or silently wrong results --------------------------------------------------------------
-def test_defect_01_resume_refuses_edited_scenario(scenario_file, tmp_path, capsys):
+def test_resume_refuses_edited_scenario(scenario_file, tmp_path, capsys):
     out = tmp_path / "mc"
     sweep(scenario_file, out, 3)
     before = files_of(out)
@@ -121,7 +121,7 @@ def test_defect_01_resume_refuses_edited_scenario(scenario_file, tmp_path, capsy
         sweep(scenario_file, out, 6)
 
 
-def test_defect_02_out_on_a_directory_that_is_not_a_sweep_changes_nothing(scenario_file, tmp_path, capsys):
+def test_out_on_a_directory_that_is_not_a_sweep_changes_nothing(scenario_file, tmp_path, capsys):
     out = tmp_path / "mine"
     (out / "parts").mkdir(parents=True)
     (out / "parts" / "pid-000000.parquet").write_bytes(b"my own parquet")
@@ -184,7 +184,7 @@ def test_out_in_new_nested_directories_creates_them_as_reproduce_and_tune_do(sce
     same(pd.read_parquet(deep / "results.parquet"), sweep(scenario_file, tmp_path / "flat", 2))
 
 
-def test_defect_03_a_locked_directory_and_parts_of_another_sweep_are_refused(scenario_file, tmp_path, capsys):
+def test_a_locked_directory_and_parts_of_another_sweep_are_refused(scenario_file, tmp_path, capsys):
     out = tmp_path / "mc"
     sweep(scenario_file, out, 3)
     # a sweep running in that directory (here: its lock held by another open sweep directory)
@@ -289,7 +289,7 @@ def started(proc: subprocess.Popen, out: Path, seconds: float = 120.0) -> None:
     raise AssertionError(f"the sweep did not start: {proc.poll()}")
 
 
-def test_defect_05_workers_are_bounded_and_sigint_during_the_cluster_start_ends_the_command(scenario_file, tmp_path, capsys):
+def test_workers_are_bounded_and_sigint_during_the_cluster_start_ends_the_command(scenario_file, tmp_path, capsys):
     message = one_line_exit_2(["montecarlo", "--workers", "100000", "--scenario", str(scenario_file), "--out", str(tmp_path / "w")], capsys)
     assert "--workers must be an integer in [1, " in message and "100000" in message, message
     assert not (tmp_path / "w").exists()  # refused before anything was made
@@ -326,7 +326,7 @@ def test_defect_05_workers_are_bounded_and_sigint_during_the_cluster_start_ends_
     assert wait_gone(below + descendants(proc.pid), 5.0) == []
 
 
-def test_defect_06_a_large_sweep_honours_ctrl_c_and_sigterm(scenario_file, tmp_path):
+def test_a_large_sweep_honours_ctrl_c_and_sigterm(scenario_file, tmp_path):
     for sig, code in ((signal.SIGINT, 130), (signal.SIGTERM, 143)):
         out = tmp_path / f"big-{sig.name}"
         proc = python_m_quadctl(
@@ -350,7 +350,7 @@ def test_defect_06_a_large_sweep_honours_ctrl_c_and_sigterm(scenario_file, tmp_p
 
 
 # --- tracebacks instead of one line -------------------------------------------------------------------
-def test_defect_11_bad_schedulers_and_a_corrupt_sweep_record_give_one_line(scenario_file, tmp_path, capsys):
+def test_bad_schedulers_and_a_corrupt_sweep_record_give_one_line(scenario_file, tmp_path, capsys):
     base = ["montecarlo", "--controllers", "pid", "--scenario", str(scenario_file), "--runs", "2"]
     began = time.monotonic()
     message = one_line_exit_2([*base, "--scheduler", "tcp://127.0.0.1:1", "--out", str(tmp_path / "a")], capsys)
@@ -369,7 +369,7 @@ def test_defect_11_bad_schedulers_and_a_corrupt_sweep_record_give_one_line(scena
         assert files_of(out) == before
 
 
-def test_defect_15_the_default_control_dt_given_explicitly_resumes(scenario_file, tmp_path, capsys, monkeypatch):
+def test_the_default_control_dt_given_explicitly_resumes(scenario_file, tmp_path, capsys, monkeypatch):
     out = tmp_path / "mc"
     base = [
         "montecarlo",

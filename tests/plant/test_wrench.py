@@ -57,7 +57,7 @@ def test_whole_paper_flights_differ_by_less_than_a_millimetre(controller, scenar
     """Over both paper scenarios (zoh timing, 0.009 s) with the smooth baselines: max position
     difference 3.6e-5 to 9.1e-4 m, attitude 2.4e-4 to 1.8e-3 rad (measured); bounds 2e-3 m and 5e-3 rad.
     (NDOB-AFNTSM and NTSMC differ by up to 0.1 m on scenario 2: their printed compensator and switching
-    laws branch on differences of this size, docs/paper-notes.md #3 and #8, issue 15.)"""
+    laws branch on differences of this size, docs/paper-notes.md #3 and #8.)"""
     a, b = fly(controller, scenario, plant="mujoco"), fly(controller, scenario, plant="mujoco-generalized")
     assert a.ok and b.ok
     assert np.abs(a.position - b.position).max() < 2e-3

@@ -1,4 +1,4 @@
-"""The source decomposition of the ESI (issue 15 item 2, quadctl/studies/decomposition.py)."""
+"""The source decomposition of the ESI (quadctl/studies/decomposition.py)."""
 
 from __future__ import annotations
 
@@ -34,7 +34,7 @@ def test_shares_add_up_to_the_flown_esi_of_eq80(scenario1_from_reference):
 
 
 def test_scenario1_z_from_the_reference_start_is_the_d_z_residual(scenario1_from_reference):
-    """Issue 15: from the reference start the z ESI comes almost entirely from d_z through the observer's
+    """From the reference start the z ESI comes almost entirely from d_z through the observer's
     residual and the position loop; the decomposition measures it (0.00767 of 0.00792) and leaves the
     sources' joint part small."""
     _, d = scenario1_from_reference

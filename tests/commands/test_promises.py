@@ -1,5 +1,5 @@
-"""Issue 16, outside the Monte Carlo sweep: each defect reproduced as it was reported, now one line and
-exit 2 (or a correct result) with nothing lost. Each test is named after its defect.
+"""The promises every command keeps, outside the Monte Carlo sweep: hostile input is one line and exit 2
+(or a correct result) with nothing lost. Each test is named after the promise it holds.
 
 The principles behind them, tested here too: bounds checked before any work (the flight is never
 started: ``quadctl.runner.fly`` is replaced by a function that fails the test), outputs written to a
@@ -36,7 +36,7 @@ from quadctl.runner import fly
 from quadctl.scenarios import get_scenario, load_scenario_file
 from quadctl.scenarios.files import loads_scenario
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 SHORT = dataclasses.replace(get_scenario("1"), duration=3.0)
 WAYPOINT = "[[waypoint]]\nt = 0\nx = 0\ny = 0\nz = 1\n"
 
@@ -91,8 +91,8 @@ def _files(folder: Path) -> dict[str, bytes]:
     return {str(p.relative_to(folder)): p.read_bytes() for p in sorted(folder.rglob("*")) if p.is_file()}
 
 
-# --- 4: data loss ------------------------------------------------------------------------------------
-def test_defect_04_save_is_atomic(result, tmp_path, monkeypatch):
+# --- data loss ------------------------------------------------------------------------------------
+def test_save_is_atomic(result, tmp_path, monkeypatch):
     """A save that fails part-way (the disk filling up) keeps the earlier good file, leaves no temporary."""
     path = tmp_path / "flight.npz"
     result.save(path)
@@ -112,7 +112,7 @@ def test_defect_04_save_is_atomic(result, tmp_path, monkeypatch):
     FlightResult.load(path)
 
 
-def test_defect_04_save_on_a_really_full_device_keeps_the_earlier_file(result, tmp_path):
+def test_save_on_a_really_full_device_keeps_the_earlier_file(result, tmp_path):
     with tmpfs(tmp_path / "small", "size=200k") as disk:
         path = disk / "flight.npz"
         result.save(path)  # ~140 kB: fits once
@@ -124,7 +124,7 @@ def test_defect_04_save_on_a_really_full_device_keeps_the_earlier_file(result, t
         assert [p.name for p in disk.iterdir()] == ["flight.npz"]
 
 
-def test_defect_04_an_interrupted_write_leaves_nothing(tmp_path):
+def test_an_interrupted_write_leaves_nothing(tmp_path):
     target = tmp_path / "table.md"
     target.write_text("the earlier table\n")
     with pytest.raises(KeyboardInterrupt), atomic_path(target) as tmp:
@@ -134,13 +134,13 @@ def test_defect_04_an_interrupted_write_leaves_nothing(tmp_path):
     assert [p.name for p in tmp_path.iterdir()] == ["table.md"]
 
 
-# --- 7: size bounds ----------------------------------------------------------------------------------
-def test_defect_07_fly_physics_dt_1e5_is_refused_before_the_flight(no_flight, capsys):
+# --- size bounds ----------------------------------------------------------------------------------
+def test_fly_physics_dt_1e5_is_refused_before_the_flight(no_flight, capsys):
     line = run_error(["fly", "--physics-dt", "1e-5"], capsys)
     assert "flight memory" in line and "<= 2 GiB" in line and "4,000,000 steps" in line
 
 
-def test_defect_07_the_early_memory_bound_never_exceeds_the_exact_one():
+def test_the_early_memory_bound_never_exceeds_the_exact_one():
     """The bound checked before the controller exists (no signals, no sensors) is at most the exact
     figure fly() checks once it does (quadctl.flight.record.flight_bytes, which tests/flight/test_record.py
     holds against the measured peak): the early check never refuses a flight that fits."""
@@ -153,14 +153,14 @@ def test_defect_07_the_early_memory_bound_never_exceeds_the_exact_one():
         assert least == flight_bytes(steps, substeps, signals=0) <= flight_bytes(steps, substeps, sensors=True, signals=51)
 
 
-def test_defect_07_scenario_duration_1e6_is_one_line(tmp_path, no_flight, capsys):
+def test_scenario_duration_1e6_is_one_line(tmp_path, no_flight, capsys):
     path = tmp_path / "long.toml"
     path.write_text("duration = 1e6\n" + WAYPOINT)
     line = run_error(["fly", "--scenario", str(path)], capsys)
     assert "long.toml:1: duration must be in (0, 86400] s, got 1000000.0" in line
 
 
-def test_defect_07_toml_linked_to_an_endless_device(tmp_path, no_flight, capsys):
+def test_toml_linked_to_an_endless_device(tmp_path, no_flight, capsys):
     link = tmp_path / "zero.toml"
     link.symlink_to("/dev/zero")
     line = run_error(["fly", "--scenario", str(link)], capsys)
@@ -184,7 +184,7 @@ def _meta(result: FlightResult) -> dict:
             "signal_spec": [s.to_dict() for s in result.signal_spec], "status": "ok", "failure": None, "info": {}}  # fmt: skip
 
 
-def test_defect_07_npz_declaring_gigabytes_is_refused_from_its_headers(result, tmp_path):
+def test_npz_declaring_gigabytes_is_refused_from_its_headers(result, tmp_path):
     import tracemalloc
 
     n = 16_000_000  # 1.5 GiB for a 12-column array
@@ -203,7 +203,7 @@ def test_defect_07_npz_declaring_gigabytes_is_refused_from_its_headers(result, t
     assert peak < 50 * 2**20  # nothing the size of an array was allocated
 
 
-# --- 8: signals and the pool -------------------------------------------------------------------------
+# --- signals and the pool -------------------------------------------------------------------------
 def _children(pid: int) -> set[int]:
     """Every live descendant of ``pid`` (from /proc)."""
     parents: dict[int, int] = {}
@@ -265,7 +265,7 @@ sys.exit(main(sys.argv[1:]))
 
 
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
-def test_defect_08_signal_on_reproduce_leaves_no_worker_running(tmp_path, sig):
+def test_signal_on_reproduce_leaves_no_worker_running(tmp_path, sig):
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     proc = subprocess.Popen([sys.executable, "-c", SLOW_REPRODUCE, "reproduce", "--quick", "--no-video", "--no-progress", "--processes", "2",
                              "--out", str(tmp_path / "rep")], env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)  # fmt: skip
@@ -281,7 +281,7 @@ def test_defect_08_signal_on_reproduce_leaves_no_worker_running(tmp_path, sig):
     assert not (tmp_path / "rep" / "tables.md").exists()
 
 
-def test_defect_08_workers_die_with_a_killed_parent(tmp_path):
+def test_workers_die_with_a_killed_parent(tmp_path):
     """SIGKILL cannot be handled: the workers' parent-death signal ends them all the same."""
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     proc = subprocess.Popen([sys.executable, "-m", "quadctl", "compare", "--duration", "1500", "--processes", "2"], env=env,
@@ -358,12 +358,12 @@ def test_signals_end_a_long_compiled_fly_at_once(tmp_path, sig):
     assert list(tmp_path.iterdir()) == []
 
 
-# --- 9: output paths checked before the flight -----------------------------------------------------------
+# --- output paths checked before the flight -----------------------------------------------------------
 OUTPUTS = [("--save", "flight.npz"), ("--plot", "figures"), ("--rerun", "flight.rrd"), ("--video", "flight.mp4")]
 
 
 @pytest.mark.parametrize("option, name", OUTPUTS)
-def test_defect_09_output_through_a_file_is_refused_before_the_flight(option, name, tmp_path, no_flight, capsys):
+def test_output_through_a_file_is_refused_before_the_flight(option, name, tmp_path, no_flight, capsys):
     (tmp_path / "a_file").write_text("keep me")
     line = run_error(["fly", "--duration", "3", option, str(tmp_path / "a_file" / name)], capsys)
     assert option in line and "which is a file, not a directory" in line
@@ -371,31 +371,31 @@ def test_defect_09_output_through_a_file_is_refused_before_the_flight(option, na
 
 
 @pytest.mark.parametrize("option, name", OUTPUTS)
-def test_defect_09_output_on_a_read_only_device_is_refused_before_the_flight(option, name, tmp_path, no_flight, capsys):
+def test_output_on_a_read_only_device_is_refused_before_the_flight(option, name, tmp_path, no_flight, capsys):
     with tmpfs(tmp_path / "ro", "ro,size=1m") as disk:
         line = run_error(["fly", "--duration", "3", option, str(disk / name)], capsys)
     assert option in line and "cannot be written" in line and "Read-only file system" in line
 
 
 @pytest.mark.parametrize("option, name", OUTPUTS)
-def test_defect_09_output_on_a_full_device_is_refused_before_the_flight(option, name, tmp_path, no_flight, capsys):
+def test_output_on_a_full_device_is_refused_before_the_flight(option, name, tmp_path, no_flight, capsys):
     with tmpfs(tmp_path / "full", "size=64k") as disk:
         line = run_error(["fly", "--duration", "3", option, str(disk / name)], capsys)
     assert option in line and "free on its device" in line
 
 
-def test_defect_09_output_in_a_missing_directory_is_created(tmp_path, capsys):
+def test_output_in_a_missing_directory_is_created(tmp_path, capsys):
     target = tmp_path / "new" / "deeper" / "flight.npz"
     assert main(["fly", "--duration", "3", "--save", str(target)]) == 0
     assert len(FlightResult.load(target)) == math.ceil(3 / 0.009)
 
 
-def test_defect_09_directory_where_a_file_belongs(tmp_path, no_flight, capsys):
+def test_directory_where_a_file_belongs(tmp_path, no_flight, capsys):
     line = run_error(["fly", "--duration", "3", "--save", str(tmp_path)], capsys)
     assert "is a directory; name a file to write" in line
 
 
-def test_defect_09_reproduce_out_is_checked_before_the_flights(tmp_path, monkeypatch, capsys):
+def test_reproduce_out_is_checked_before_the_flights(tmp_path, monkeypatch, capsys):
     import quadctl.reproduce as reproduce
 
     def refuse(*args, **kwargs):
@@ -407,7 +407,7 @@ def test_defect_09_reproduce_out_is_checked_before_the_flights(tmp_path, monkeyp
     assert "--out" in line and "which is a file" in line
 
 
-def test_defect_09_a_write_that_fails_at_the_end_keeps_the_earlier_file_and_the_numbers(tmp_path, monkeypatch, capsys):
+def test_a_write_that_fails_at_the_end_keeps_the_earlier_file_and_the_numbers(tmp_path, monkeypatch, capsys):
     target = tmp_path / "flight.npz"
     assert main(["fly", "--duration", "3", "--save", str(target)]) == 0
     before = target.read_bytes()
@@ -432,7 +432,7 @@ def test_check_output_names_a_device_or_special_file():
     assert MIN_FREE_BYTES == 2**20
 
 
-# --- 10: number ranges ------------------------------------------------------------------------------------
+# --- number ranges ------------------------------------------------------------------------------------
 @pytest.mark.parametrize(
     "argv, fragment",
     [
@@ -448,17 +448,17 @@ def test_check_output_names_a_device_or_special_file():
         (["reproduce", "--processes", "0"], f"--processes must be an integer in [1, {WORKERS_PER_CORE * usable_cores()}]"),
     ],
 )
-def test_defect_10_number_ranges(argv, fragment, no_flight, monkeypatch, capsys):
+def test_number_ranges(argv, fragment, no_flight, monkeypatch, capsys):
     assert fragment in run_error(argv, capsys)
 
 
-def test_defect_10_scenario_duration_1e308(tmp_path, no_flight, capsys):
+def test_scenario_duration_1e308(tmp_path, no_flight, capsys):
     path = tmp_path / "huge.toml"
     path.write_text("duration = 1e308\n" + WAYPOINT)
     assert "huge.toml:1: duration must be in (0, 86400] s, got 1e+308" in run_error(["fly", "--scenario", str(path)], capsys)
 
 
-# --- 12: OpenGL before the flight --------------------------------------------------------------------------
+# --- OpenGL before the flight --------------------------------------------------------------------------
 @pytest.fixture
 def fresh_gl(monkeypatch):
     import quadctl.gl_check
@@ -471,7 +471,7 @@ def fresh_gl(monkeypatch):
     monkeypatch.delenv("PYOPENGL_PLATFORM")
 
 
-def test_defect_12_bogus_mujoco_gl_is_one_line_for_every_command(monkeypatch, no_flight, capsys):
+def test_bogus_mujoco_gl_is_one_line_for_every_command(monkeypatch, no_flight, capsys):
     monkeypatch.setenv("MUJOCO_GL", "bogus")
     line = run_error(["fly", "--duration", "3"], capsys)
     assert "MUJOCO_GL must be unset or one of" in line and "got 'bogus'" in line
@@ -487,7 +487,7 @@ def _backend_works(name: str) -> bool:
 
 
 @pytest.mark.parametrize("backend", ["osmesa", "glfw"])
-def test_defect_12_a_backend_that_cannot_render_is_refused_before_the_flight(backend, tmp_path, monkeypatch, fresh_gl, no_flight, capsys):
+def test_a_backend_that_cannot_render_is_refused_before_the_flight(backend, tmp_path, monkeypatch, fresh_gl, no_flight, capsys):
     monkeypatch.delenv("DISPLAY", raising=False)
     monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
     monkeypatch.setenv("MUJOCO_GL", backend)
@@ -498,7 +498,7 @@ def test_defect_12_a_backend_that_cannot_render_is_refused_before_the_flight(bac
     assert list(tmp_path.iterdir()) == []
 
 
-# --- 13: malformed result files ---------------------------------------------------------------------------
+# --- malformed result files ---------------------------------------------------------------------------
 def _rewrite(src: Path, dst: Path, *, drop: str = "", replace: dict[str, bytes] | None = None) -> Path:
     with zipfile.ZipFile(src) as zin, zipfile.ZipFile(dst, "w") as zout:
         for item in zin.infolist():
@@ -540,7 +540,7 @@ def _npy(value) -> bytes:
         ),
     ],
 )
-def test_defect_13_malformed_result_files_are_one_config_error(label, make, fragment, result, tmp_path):
+def test_malformed_result_files_are_one_config_error(label, make, fragment, result, tmp_path):
     good = result.save(tmp_path / "good.npz")
     bad = make(good, tmp_path / "bad.npz")
     with pytest.raises(ConfigError) as info:
@@ -554,14 +554,14 @@ def _good_meta(path: Path) -> dict:
         return json.loads(str(z["meta"]))
 
 
-def test_defect_13_a_good_file_still_round_trips(result, tmp_path):
+def test_a_good_file_still_round_trips(result, tmp_path):
     loaded = FlightResult.load(result.save(tmp_path / "good.npz"))
     assert len(loaded) == len(result) == 334
     assert loaded.metrics().to_dict() == result.metrics().to_dict()
 
 
-# --- 14: a flight that diverges at t = 0 -------------------------------------------------------------------
-def test_defect_14_diverging_at_t0_gives_strict_json_and_no_fake_zero(tmp_path, capsys):
+# --- a flight that diverges at t = 0 -------------------------------------------------------------------
+def test_diverging_at_t0_gives_strict_json_and_no_fake_zero(tmp_path, capsys):
     path = tmp_path / "far.toml"
     path.write_text("duration = 5\ntransient = 0.5\n[[waypoint]]\nt = 0\nx = 100\ny = 0\nz = 1\n")  # 100 m from the start
     assert main(["fly", "--scenario", str(path), "--json"]) == 1
@@ -577,8 +577,8 @@ def test_defect_14_diverging_at_t0_gives_strict_json_and_no_fake_zero(tmp_path, 
     assert "ESI (eq. 80):  x=n/a" in table and "x=0 " not in table and "no sample in the steady windows" in table
 
 
-# --- 15: misleading messages --------------------------------------------------------------------------------
-def test_defect_15_frequency_1e300_is_reported_at_its_line_without_warnings(tmp_path):
+# --- misleading messages --------------------------------------------------------------------------------
+def test_frequency_1e300_is_reported_at_its_line_without_warnings(tmp_path):
     path = tmp_path / "freq.toml"
     path.write_text("duration = 5\n" + WAYPOINT + "[[disturbance.d_x]]\nsinusoids = [{ amplitude = 1.0, frequency = 1e300 }]\n")
     with warnings.catch_warnings():
@@ -588,7 +588,7 @@ def test_defect_15_frequency_1e300_is_reported_at_its_line_without_warnings(tmp_
     assert str(info.value) == f"{path}:8: disturbance.d_x[1].sinusoids[1].frequency must be in [-1e+06, 1e+06] rad/s, got 1e+300"
 
 
-def test_defect_15_overflowing_amplitude_times_frequency_squared_is_reported_at_its_signal(tmp_path):
+def test_overflowing_amplitude_times_frequency_squared_is_reported_at_its_signal(tmp_path):
     text = "duration = 5\n" + WAYPOINT + "[[disturbance.d_y]]\nsinusoids = [{ amplitude = 1e300, frequency = 1e5 }]\n"
     with warnings.catch_warnings():
         warnings.simplefilter("error")
@@ -596,13 +596,13 @@ def test_defect_15_overflowing_amplitude_times_frequency_squared_is_reported_at_
             loads_scenario(text, "x.toml")
 
 
-def test_defect_15_fault_with_another_plant_is_refused(no_flight, capsys):
+def test_fault_with_another_plant_is_refused(no_flight, capsys):
     line = run_error(["fly", "--fault", "rotor1-half", "--plant", "analytic"], capsys)
     assert "--fault rotor1-half flies the 'rotors' plant" in line and "got --plant analytic" in line
 
 
 @pytest.mark.parametrize("expression, reason", [("1/0", "it divides by zero"), ("2**10000", "it overflows"), ("9**9**9", "it overflows")])
-def test_defect_15_arithmetic_without_a_finite_value_says_why(expression, reason):
+def test_arithmetic_without_a_finite_value_says_why(expression, reason):
     text = "duration = 5\n" + WAYPOINT + f'[[disturbance.d_x]]\nconstant = "{expression}"\n'
     with pytest.raises(ConfigError) as info:
         loads_scenario(text, "s.toml")
@@ -619,14 +619,14 @@ def test_defect_15_arithmetic_without_a_finite_value_says_why(expression, reason
         (dict(duration=math.inf), "duration must be in"),
     ],
 )
-def test_defect_15_api_bounds_are_config_errors(kwargs, fragment, monkeypatch):
+def test_api_bounds_are_config_errors(kwargs, fragment, monkeypatch):
     monkeypatch.setattr(quadctl.runner, "make_plant", lambda *a, **k: pytest.fail("work started"))
     with pytest.raises(ConfigError) as info:
         fly("pid", SHORT, **kwargs)  # before the plant is built
     assert fragment in str(info.value)
 
 
-def test_defect_15_api_wrong_shape_disturbances_are_config_errors():
+def test_api_wrong_shape_disturbances_are_config_errors():
     from quadctl.scenarios import PiecewiseSignal, Scenario
 
     zero = PiecewiseSignal.constant(0.0)
@@ -650,7 +650,7 @@ def test_bounds_are_checked_before_any_work_in_fly(monkeypatch):
         fly("pid", "1", physics_dt=1e-6, duration=100.0)
 
 
-def test_defect_15_api_environment_stage_of_the_wrong_shape_is_a_config_error(monkeypatch):
+def test_api_environment_stage_of_the_wrong_shape_is_a_config_error(monkeypatch):
     from quadctl.stages.base import EnvironmentStage
 
     @dataclasses.dataclass(frozen=True)
@@ -663,7 +663,7 @@ def test_defect_15_api_environment_stage_of_the_wrong_shape_is_a_config_error(mo
 
 
 @pytest.mark.parametrize("bad", [(0.0,) * 6, None])
-def test_defect_15_api_disturbances_that_are_not_signals_are_config_errors(bad):
+def test_api_disturbances_that_are_not_signals_are_config_errors(bad):
     from quadctl.scenarios import Scenario
 
     with pytest.raises(ConfigError, match="disturbance|d_x"):
