@@ -34,6 +34,9 @@ MAX_FLIGHT_BYTES = 2 * 2**30
 MAX_SCENARIO_FILE_BYTES = 1 * 2**20
 #: A disturbance or trajectory wave's frequency, rad/s (the second derivative carries frequency^2).
 MAX_WAVE_FREQUENCY = 1e6
+#: A scenario's disturbance accelerations times ``disturbance_scale``, m/s^2 or rad/s^2: 1e5 g, past
+#: anything a vehicle survives, and far below where MuJoCo's integrator overflows and resets.
+MAX_DISTURBANCE = 1e6
 
 
 def check_seed(seed: object, parameter: str = "seed") -> int:
@@ -83,6 +86,17 @@ def check_flight_draws(*, inertia_variation: object = 0.0, mass_variation: objec
     require(len(offset) == 6 and all(_real(v) for v in offset), "start_offset", "6 finite values", start_offset)
     return (float(inertia_variation), float(mass_variation), float(disturbance_scale), float(disturbance_time_shift),  # type: ignore[arg-type]
             tuple(float(v) for v in offset))  # fmt: skip
+
+
+def check_disturbance_scale(scale: float, peak: float, parameter: str = "disturbance_scale") -> float:
+    """``scale`` (finite, >= 0: :func:`check_flight_draws`) times ``peak``, the largest magnitude the
+    scenario's disturbances reach (:attr:`quadctl.scenarios.Scenario.disturbance_peak`), within
+    :data:`MAX_DISTURBANCE`: checked before the tables are evaluated, so that 1e308 is one line."""
+    if peak > 0.0:
+        require(scale <= MAX_DISTURBANCE / peak, parameter,
+                f"<= {MAX_DISTURBANCE / peak:.6g} here (the scenario's disturbances reach {peak:g} m/s^2 or rad/s^2, scaled at most {MAX_DISTURBANCE:g})",
+                scale)  # fmt: skip
+    return scale
 
 
 def usable_cores() -> int:

@@ -17,7 +17,7 @@ import quadctl
 from quadctl.controllers import Controller, make_controller, make_gains
 from quadctl.controllers.laws import flown_law
 from quadctl.bounds import MAX_FLIGHT_BYTES
-from quadctl.errors import ConfigError, require
+from quadctl.errors import ConfigError
 from quadctl.flight.jit import start_numba
 from quadctl.spec import DivergenceLimits, FlightSpec, FlightTiming, check_flight_memory, flight_timing, least_flight_bytes
 from quadctl.flight.loop import Explanation, explain_parts, run_pipeline
@@ -131,9 +131,8 @@ class Flight:
 
         tables = flight_tables(scen, n, control_dt, substeps, physics_dt, disturbance_time_shift)  # shared, read-only
         t_ctrl, ref_array, t_phys, dist = tables.t_control, tables.reference, tables.t_physics, tables.disturbances
-        if disturbance_scale != 1.0:
+        if disturbance_scale != 1.0:  # bounded by the spec (check_disturbance_scale): the product is finite
             dist = dist * disturbance_scale
-            check_scaled_disturbances(dist, disturbance_scale)
 
         r0 = Reference(*ref_array[0].tolist())
         pose = (0.0,) * 6 if start == "origin" else (r0.x, r0.y, r0.z, 0.0, 0.0, r0.psi)
@@ -244,12 +243,6 @@ class Flight:
                 "versions": {"quadctl": quadctl.__version__, "mujoco": mujoco.__version__, "numpy": np.__version__},
             },
         )
-
-
-def check_scaled_disturbances(dist: np.ndarray, disturbance_scale: float) -> None:
-    """The disturbances scaled before the flight stay finite (1e308 x a 2 m/s^2 wave is inf: MuJoCo would
-    reset at the first step)."""
-    require(bool(np.isfinite(dist).all()), "disturbance_scale", "small enough that the scaled disturbances stay finite", disturbance_scale)
 
 
 @contextlib.contextmanager

@@ -32,7 +32,7 @@ if TYPE_CHECKING:
     from quadctl.stages.base import Stage
     from quadctl.stages.sensors import SensorNoise
 
-from quadctl.bounds import MAX_FLIGHT_BYTES, check_control_dt, check_duration, check_flight_draws, check_physics_dt, check_seed
+from quadctl.bounds import MAX_FLIGHT_BYTES, check_control_dt, check_disturbance_scale, check_duration, check_flight_draws, check_physics_dt, check_seed
 from quadctl.errors import ConfigError, UnknownNameError, require
 from quadctl.paper_values import PAPER_TIMESTEP
 
@@ -218,6 +218,7 @@ class FlightSpec:
         elif self.gains is not None or self.set_gains:
             raise ConfigError("gains and set_gains apply to a controller flown by name; this one was built already")
         put("_timing", _timing(self))
+        check_disturbance_scale(self.disturbance_scale, self.timing.scenario.disturbance_peak)
 
     # -- derived -------------------------------------------------------------------------------------
     @property

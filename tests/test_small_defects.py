@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import os
 
+import numpy as np
 import pytest
 
 import quadctl.runner
@@ -109,3 +110,38 @@ def test_view_bounds_come_before_the_display(monkeypatch, capsys):
     monkeypatch.setenv("DISPLAY", ":99")  # a display said to be there: the bound is still the first line
     assert "physics_dt must be in [1e-06, 0.1] s, got 1e-09" in one_line(["view", "--physics-dt", "1e-9"], capsys)
     assert "seed must be an integer" in one_line(["view", "--seed", "-5"], capsys)
+
+
+@pytest.mark.parametrize("command", [["fly"], ["compare", "--processes", "1"], ["montecarlo", "--runs", "2", "--scheduler", "serial"]])
+def test_disturbance_scale_1e308_is_refused_naming_the_bound(command, tmp_path, no_flight, capsys):
+    """1e308 x scenario 1's 0.8 m/s^2 is finite, so a finiteness check passes it and MuJoCo resets at
+    the first step; the scaled disturbance is bounded by MAX_DISTURBANCE, from the scenario's peak."""
+    line = one_line([*command, "--disturbance-scale", "1e308", *(["--out", str(tmp_path / "sweep")] if command[0] == "montecarlo" else [])], capsys)
+    assert "disturbance_scale must be <= 1.25e+06 here (the scenario's disturbances reach 0.8 m/s^2" in line and line.endswith("got 1e+308")
+    assert not (tmp_path / "sweep").exists()
+
+
+def test_disturbance_scale_bound_holds_for_env_load_and_a_sweep_range():
+    import quadctl.env as env
+    from quadctl.montecarlo import Perturbations, run_montecarlo
+
+    with pytest.raises(ConfigError, match=r"disturbance_scale must be <= 1\.25e\+06 here"):
+        env.load("1", disturbance_scale=1e308)
+    with pytest.raises(ConfigError, match=r"disturbance_scale must be <= 1\.21951e\+06 here .* reach 0\.82 m/s\^2"):
+        run_montecarlo("pid", "2", 2, 0, Perturbations(disturbance_scale=(1.0, 1e300)), scheduler="serial", progress=False)
+
+
+def test_disturbance_scale_at_the_bound_flies_and_the_peak_bounds_every_played_value():
+    from quadctl.bounds import MAX_DISTURBANCE
+    from quadctl.scenarios import get_scenario
+    from quadctl.spec import FlightSpec
+
+    for name in ("1", "2", "tuning"):
+        scenario = get_scenario(name)
+        t = np.arange(0.0, scenario.duration + 7.0, 1e-3)  # past the end: a time shift plays those pieces
+        played = np.abs(scenario.disturbances(t)).max()
+        assert played <= scenario.disturbance_peak and played > 0.99 * scenario.disturbance_peak
+        scale = MAX_DISTURBANCE / scenario.disturbance_peak
+        assert FlightSpec(scenario=name, disturbance_scale=scale).disturbance_scale == scale
+        with pytest.raises(ConfigError, match="disturbance_scale"):
+            FlightSpec(scenario=name, disturbance_scale=np.nextafter(scale, np.inf))

@@ -37,7 +37,7 @@ from quadctl.errors import ConfigError, SimulationError, UnknownNameError
 from quadctl.frames import euler_to_quat, quat_to_euler
 from quadctl.model import PAPER_TIMESTEP, build_model
 from quadctl.params import VEHICLE_BODY, VehicleParams, params_from_model
-from quadctl.plant.mujoco_plant import WRENCHES, mujoco_measure, reset_code, reset_error, write_body_wrench, write_wrench_at
+from quadctl.plant.mujoco_plant import WRENCHES, mujoco_measure, reset_code, reset_error, route_mujoco_warnings, write_body_wrench, write_wrench_at
 
 with warnings.catch_warnings():
     # dm_control picks its OpenGL backend when first imported; without a display its glfw probe
@@ -46,6 +46,7 @@ with warnings.catch_warnings():
     warnings.filterwarnings("ignore", category=UserWarning, module="glfw")
     from dm_control import mujoco as dm_mujoco
     from dm_control.mujoco.wrapper import core as dm_core
+route_mujoco_warnings(replace=True)  # dm_control's handler logs MuJoCo's warnings on stderr; the flight reports its resets itself
 
 _mj_step = mujoco.mj_step
 _mj_step1 = mujoco.mj_step1

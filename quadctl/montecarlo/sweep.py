@@ -14,6 +14,7 @@ from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
+from quadctl.bounds import check_disturbance_scale
 from quadctl.errors import require
 from quadctl.executor import Executor, Interrupted
 from quadctl.montecarlo.sampling import Perturbations, check_fly_options, index
@@ -74,6 +75,7 @@ def run_montecarlo(
     for name in names:
         controller_entry(name)  # an unknown name fails now, not 500 times
     loaded = get_scenario(scenario)  # a file is read once, here
+    check_disturbance_scale(p.disturbance_scale[1], loaded.disturbance_peak)  # the largest scale any sample draws
     seed = index("seed", seed)
     if sample_ids is None:
         runs = index("runs", runs)

@@ -14,6 +14,7 @@ wrench, written before every physics step, one of two ways (``wrench``):
 from __future__ import annotations
 
 import copy
+import logging
 import math
 import threading
 from collections import OrderedDict
@@ -32,6 +33,26 @@ from quadctl.plant.sensors import mujoco_readout
 from quadctl.state import Command, State
 
 _mj_step = mujoco.mj_step
+LOG = logging.getLogger("quadctl.mujoco")
+
+
+def _mujoco_warning(message: str) -> None:
+    """MuJoCo's warning text into quadctl's log at DEBUG level. Without a handler MuJoCo prints it and
+    appends it to MUJOCO_LOG.TXT in the current directory; the warnings a flight must act on (its
+    resets) are counted in ``data.warning`` and reported by the flight in its own words (reset_error)."""
+    LOG.debug("MuJoCo: %s", message)
+
+
+def route_mujoco_warnings(*, replace: bool = False) -> None:
+    """Send MuJoCo's warnings to :func:`_mujoco_warning`, unless the process has a handler of its own
+    (``replace``: even then, for dm_control's, which logs them as warnings). The handler is one pointer
+    in libmujoco, so it serves ``mujoco.mj_step`` and the compiled loops' ctypes ``mj_step`` alike; it
+    takes the GIL, so a loop flying without it (nogil) calls it too."""
+    if replace or mujoco.get_mju_user_warning() is None:
+        mujoco.set_mju_user_warning(_mujoco_warning)
+
+
+route_mujoco_warnings()
 
 
 def _ctypes_mj_step():

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import threading
 from collections import OrderedDict
 from dataclasses import dataclass
@@ -21,6 +22,16 @@ def signal_is_finite(signal: PiecewiseSignal, duration: float) -> bool:
     probe = np.linspace(0.0, duration, 257)
     with np.errstate(all="ignore"):
         return all(bool(np.all(np.isfinite(signal.evaluate(probe, d)))) for d in (0, 1, 2))
+
+
+def signal_peak(signal: PiecewiseSignal, duration: float) -> float:
+    """An upper bound of |signal(t)| at every time a flight plays it (a time shift plays pieces past
+    ``duration``): a PiecewiseSignal's largest |constant| + sum of |amplitude| over all its pieces;
+    any other signal's largest |value| on the grid of :func:`signal_is_finite`."""
+    if isinstance(signal, PiecewiseSignal):
+        return max(abs(p.constant) + sum(abs(s.amplitude) for s in p.sinusoids) for p in signal.pieces)
+    with np.errstate(all="ignore"):
+        return float(np.max(np.abs(signal.evaluate(np.linspace(0.0, duration, 257), 0))))
 
 
 @dataclass(frozen=True)
@@ -57,6 +68,12 @@ class Scenario:
         for label, signal in self._signals():
             if not signal_is_finite(signal, self.duration):
                 raise ConfigError(f"scenario {self.name!r}: {label} is not finite on [0, {self.duration:g}] s (with its first two derivatives)")
+
+    @functools.cached_property
+    def disturbance_peak(self) -> float:
+        """The largest magnitude any of the six disturbances reaches (:func:`signal_peak`), m/s^2 or
+        rad/s^2: what :func:`quadctl.bounds.check_disturbance_scale` bounds before a flight."""
+        return max(signal_peak(sig, self.duration) for sig in self.disturbance)
 
     def _signals(self) -> list[tuple[str, PiecewiseSignal]]:
         labels = ("x_d", "y_d", "z_d", "psi_d", "d_x", "d_y", "d_z", "d_phi", "d_theta", "d_psi")

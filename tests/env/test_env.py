@@ -42,6 +42,7 @@ from quadctl.frames import euler_rates_from_body_rates, quat_to_euler, quat_to_m
 from quadctl.plant.mujoco_plant import MujocoPlant
 from quadctl.runner import DivergenceLimits, fly, nominal_params, vehicle_for_flight
 from quadctl.scenarios import get_scenario
+from quadctl.stages import Push
 
 SHORT = dataclasses.replace(get_scenario("2"), duration=3.0, transient=0.5)  # scenario 2's first 3 s (334 steps)
 TINY = dataclasses.replace(get_scenario("1"), duration=0.5, transient=0.1)  # 56 steps
@@ -430,7 +431,7 @@ def test_diverged_episode_is_the_diverged_flight(limits):
 def test_mujoco_resetting_itself_and_legacy_step_are_the_flights():
     """A disturbance MuJoCo cannot integrate (it resets itself: bad qacc) ends both the same way; and
     dm_control's legacy_step (an extra mj_step1 per step, as the viewer runs) changes no bit."""
-    episode, flight = fly_both("pid", disturbance_scale=1e12, start="reference")
+    episode, flight = fly_both("pid", stages=(Push(0.0, 1.0, force=(1e12, 0.0, 0.0)),), start="reference")
     assert flight.failure["quantity"] == "qacc"
     assert_same_flight(episode, flight)
     env = qe.load(SHORT, legacy_step=True)

@@ -18,6 +18,7 @@ from quadctl.layout import index_layout, names_of
 from quadctl.plant import PLANTS, MujocoPlant, register_plant
 from quadctl.runner import DivergenceLimits, SensorNoise, fly, nominal_params
 from quadctl.scenarios import get_scenario
+from quadctl.stages import Push
 from quadctl.signals import Signal
 from quadctl.njit import njit
 from quadctl.stages import ActuatorStage, Push, SensorBias, SensorDrift, SensorDropout, SensorLatency, SensorRate, StuckActuator, TorqueLimitFault
@@ -136,7 +137,7 @@ def test_divergence_stops_both_paths_at_the_same_step_with_the_same_message(plan
 
 
 def test_mujoco_reset_is_caught_on_both_paths():
-    compiled, python = both_paths("ndob-afntsm", plant="mujoco", disturbance_scale=1e306)  # overflows MuJoCo's state
+    compiled, python = both_paths("ndob-afntsm", plant="mujoco", stages=(Push(0.0, 1.0, force=(1e12, 0.0, 0.0)),))  # overflows MuJoCo's state
     assert compiled.status == "diverged" and "MuJoCo reset the simulation" in compiled.failure["message"]
     identical(compiled, python)
 
