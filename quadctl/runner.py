@@ -17,7 +17,7 @@ import quadctl
 from quadctl.controllers import Controller, make_controller, make_gains
 from quadctl.controllers.laws import flown_law
 from quadctl.bounds import MAX_FLIGHT_BYTES
-from quadctl.errors import ConfigError
+from quadctl.errors import ConfigError, require
 from quadctl.flight.jit import start_numba
 from quadctl.spec import DivergenceLimits, FlightSpec, FlightTiming, check_flight_memory, flight_timing, least_flight_bytes
 from quadctl.flight.loop import Explanation, explain_parts, run_pipeline
@@ -144,7 +144,7 @@ class Flight:
             context = FlightContext(n, control_dt, physics_dt, seed, vehicle, nominal, sim, len(group))
             with declared_at(stage):  # a stage of a scenario file: its errors name the file and line it was declared at
                 if stage.kind == "environment":  # the world's accelerations join the scenario's, before the flight
-                    dist = add_disturbance(dist, stage.disturbance(context, t_phys), t_phys)
+                    dist = add_disturbance(dist, stage_disturbance(stage, context, t_phys), t_phys)
                     group.append((stage, *(stage.prepare(context) if stage.in_step else (None, None))))
                 else:
                     group.append((stage, *stage.prepare(context)))
@@ -263,6 +263,19 @@ def _accumulated(acc: np.ndarray, tap: np.ndarray) -> dict[str, Any]:
     from quadctl.flight.tap import metrics_from_accumulator
 
     return metrics_from_accumulator(acc, tap).to_dict()
+
+
+def stage_disturbance(stage: Any, context: FlightContext, t: np.ndarray) -> np.ndarray:
+    """An environment stage's accelerations on the physics times ``t``, checked finite before the
+    flight (a push of 1e308 N m about an axis of 0.02 kg m^2 is inf), computed without numpy's
+    overflow warnings: the answer is the message."""
+    with np.errstate(all="ignore"):
+        more = np.asarray(stage.disturbance(context, t))
+    if more.dtype.kind == "f" and not np.isfinite(more).all():
+        bad = np.argwhere(~np.isfinite(more))[0]
+        require(False, f"{stage.describe()}'s disturbance at t = {t[bad[0]]:.3f} s", "finite (its accelerations: force / mass, torque / inertia)",
+                float(more[tuple(bad)]))  # fmt: skip
+    return more
 
 
 def add_disturbance(dist: np.ndarray, more: np.ndarray, t: np.ndarray) -> np.ndarray:

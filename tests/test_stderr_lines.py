@@ -7,6 +7,8 @@ from __future__ import annotations
 import subprocess
 import sys
 
+import pytest
+
 from quadctl.cli import main
 
 PUSH_1E12 = "push:force=[1e12,0,0],start=0,duration=1"  # 7e11 m/s^2 on the paper's 1.5 kg frame: MuJoCo resets at once
@@ -53,3 +55,39 @@ print(e.step(np.zeros(4)).last(), e.physics.failure.quantity)
     done = subprocess.run([sys.executable, "-c", script], cwd=tmp_path, capture_output=True, text=True, timeout=600)
     assert done.returncode == 0 and done.stdout.split() == ["True", "qacc"], done.stderr
     assert foreign_lines(done.stderr) == [] and list(tmp_path.iterdir()) == []
+
+
+def one_line(argv: list[str], capfd) -> str:
+    capfd.readouterr()
+    code = main(argv)
+    lines = foreign_lines(capfd.readouterr().err)
+    assert code == 2 and len(lines) == 1 and lines[0].startswith("quadctl: error: "), (code, lines)
+    return lines[0]
+
+
+def test_numpy_overflow_warning_of_a_push_of_1e308_is_one_line(capfd):
+    """1e308 N m over J_xx = 0.02 kg m^2 overflows in the push's division: numpy warned twice on
+    stderr and the flight flew an infinite disturbance into MuJoCo's reset."""
+    line = one_line(["fly", "--duration", "3", "--no-progress", "--stage", "push:torque=[1e308,0,0],start=0,duration=1"], capfd)
+    assert "'s disturbance at t = 0.000 s must be finite (its accelerations: force / mass, torque / inertia), got inf" in line
+
+
+def test_numpy_overflow_warning_of_a_push_of_1e308_in_the_environment_is_one_error(recwarn):
+    import quadctl.env as env
+    from quadctl.errors import ConfigError
+    from quadctl.stages.environment import Push
+
+    with pytest.raises(ConfigError, match=r"disturbance at t = 0\.000 s must be finite .*, got inf$"):
+        env.load("1", stages=(Push(0.0, 1.0, torque=(1e308, 0.0, 0.0)),))
+    assert [str(w.message) for w in recwarn] == []
+
+
+@pytest.mark.parametrize("airspeed", ["1e300", "1e-300"])
+def test_numpy_and_scipy_warnings_of_a_dryden_airspeed_out_of_range_are_one_line(airspeed, tmp_path, capfd):
+    """1e300 m/s overflowed the shaping filters' discretisation (47 lines of RuntimeWarning),
+    1e-300 m/s made scipy's Lyapunov solver warn; both flew."""
+    path = tmp_path / "turbulent.toml"
+    path.write_text("duration = 4.0\ntransient = 1.0\n[[waypoint]]\nt = 0\nx = 0\ny = 0\nz = 1\n"
+                    f'[wind.turbulence]\nairspeed = {airspeed}\naltitude = 2.0\nintensity = "severe"\n')  # fmt: skip
+    line = one_line(["fly", "--no-progress", "--scenario", str(path)], capfd)
+    assert "turbulent.toml:8: airspeed must be in [0.0001784, 2e+06] m/s at this altitude" in line and line.endswith(f"got {float(airspeed)!r}")

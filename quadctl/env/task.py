@@ -59,7 +59,7 @@ from quadctl.flight.record import divergence_code, failure_dict, failure_of
 from quadctl.model import PAPER_TIMESTEP
 from quadctl.plant.base import clamp_command, nan_command_error
 from quadctl.plant.mujoco_plant import mujoco_measure
-from quadctl.runner import nominal_params, vehicle_for_flight
+from quadctl.runner import nominal_params, stage_disturbance, vehicle_for_flight
 from quadctl.spec import DivergenceLimits, FlightSpec
 from quadctl.scenarios import Scenario
 from quadctl.stages.base import EnvironmentStage, FlightContext
@@ -453,7 +453,7 @@ def environment(spec: FlightSpec, *, preview: Sequence[float] = PREVIEW, reward:
                         reward=reward, plant=spec.plant)  # fmt: skip
     for position, stage in enumerate(stages):  # as fly: the world's accelerations join the scenario's, before the episode
         context = FlightContext(task.steps, control_dt, physics_dt, int(seed), vehicle, nominal, physics, position)
-        task.add_disturbances(stage.disturbance(context, np.arange(task.steps * task.substeps) * physics_dt), stage.describe())
+        task.add_disturbances(stage_disturbance(stage, context, np.arange(task.steps * task.substeps) * physics_dt), stage.describe())
     options = {"seed": int(seed), "plant": spec.plant, "vehicle": spec.vehicle, "start": spec.start, "inertia_variation": spec.inertia_variation,
                "mass_variation": spec.mass_variation, "disturbance_scale": spec.disturbance_scale, "disturbance_time_shift": spec.disturbance_time_shift,
                "start_offset": list(spec.start_offset), "physics_dt": physics_dt, "control_dt": control_dt}  # fmt: skip

@@ -63,6 +63,7 @@ import numpy as np
 import scipy.linalg
 from quadctl.njit import njit
 
+from quadctl.bounds import MAX_DURATION, MAX_WAVE_FREQUENCY
 from quadctl.errors import require
 from quadctl.wind.models import FOOT, KNOT, describe, real, times, uniform_step
 
@@ -143,6 +144,9 @@ def _factor(cov: np.ndarray) -> np.ndarray:
     return vectors * np.sqrt(np.clip(values, 0.0, None))[None, :]
 
 
+_VAN_LOAN_MAX_EXPONENT = 1.0  # |pole| x dt above which exp(-A dt) in Van Loan's block (e^1 and up) costs Q digits the identity keeps
+
+
 @dataclass(frozen=True)
 class ShapingFilter:
     """One axis's Dryden filter with unit sigma, in state space: x' = A x + B n, y = C x, n of intensity pi."""
@@ -173,8 +177,16 @@ class ShapingFilter:
         return scipy.linalg.solve_continuous_lyapunov(self.a, -NOISE_INTENSITY * np.outer(self.b, self.b))
 
     def discretise(self, dt: float) -> tuple[np.ndarray, np.ndarray]:
-        """(Phi, Q) of the exact sampled system at step ``dt`` (Van Loan 1978)."""
+        """(Phi, Q) of the exact sampled system at step ``dt`` (Van Loan 1978). Van Loan's block holds
+        exp(-A dt), which overflows once the poles V / L times dt pass ~700 (a fast wind on a slow
+        step); there Phi = exp(A dt) and Q = P - Phi P Phi^T from the stationary covariance P, the
+        same system, with no cancellation to fear since Phi is next to nothing."""
         n = self.order
+        if float(np.max(np.abs(np.diag(self.a)))) * dt > _VAN_LOAN_MAX_EXPONENT:
+            phi = scipy.linalg.expm(self.a * dt)
+            p = self.stationary_covariance()
+            q = p - phi @ p @ phi.T
+            return phi, 0.5 * (q + q.T)
         block = np.zeros((2 * n, 2 * n))
         block[:n, :n] = -self.a
         block[:n, n:] = NOISE_INTENSITY * np.outer(self.b, self.b)
@@ -241,6 +253,13 @@ class DrydenTurbulence:
                 f"sigma is read from MIL-F-8785C Figure 7 by name; altitude {self.altitude:g} m)", self.intensity,
             )  # fmt: skip
         require(math.isfinite(real(self.direction)), "direction", "finite (rad)", self.direction)
+        scales = self.scales
+        if any(v > 0.0 for v in scales.sigma):  # the filters' poles V / L: bounded as a wave's frequency, their time constants by a flight
+            short, long = min(scales.length), max(scales.length)
+            low, high = long / MAX_DURATION, short * MAX_WAVE_FREQUENCY
+            require(low <= real(self.airspeed) <= high, "airspeed",
+                    f"in [{low:.4g}, {high:.4g}] m/s at this altitude (the shaping filters' bandwidths V / L, L = {short:.4g} .. {long:.4g} m, "
+                    f"within [1 / {MAX_DURATION:g} s, {MAX_WAVE_FREQUENCY:g} rad/s])", self.airspeed)  # fmt: skip
 
     @property
     def altitude_ft(self) -> float:

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 import re
+import warnings
 
 import numpy as np
 import pytest
@@ -120,6 +121,32 @@ def test_discretisation_is_exact(dt):
         exact = np.exp(-x) if axis == 0 else (1 - x / 2) * np.exp(-x)
         sampled = [flt.c @ np.linalg.matrix_power(phi, k) @ p @ flt.c for k in range(0, 400, 7)]
         np.testing.assert_allclose(sampled, exact, rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("pole_dt", [0.5, 5.0, 54.0, 700.0, 1e4])
+@pytest.mark.parametrize("airspeed, altitude", [(12.0, 10.0), (3000.0, 0.5)])
+def test_discretisation_of_a_fast_wind_on_a_slow_step_is_finite_and_exact(pole_dt, airspeed, altitude):
+    """V dt / L large (a fast wind at low altitude): Van Loan's block holds exp(+V dt / L), which loses
+    Q's digits long before it overflows (at ~700: a RuntimeWarning, then NaN turbulence). Phi against
+    its closed form exp(-x) [[1, 0], [x, 1]] (x = V dt / L), Q against its defining integral
+    int_0^dt e^(A s) pi B B^T e^(A^T s) ds by adaptive quadrature."""
+    from scipy.integrate import quad_vec
+
+    turb = DrydenTurbulence(airspeed=airspeed, altitude=altitude, intensity="light")
+    for flt, length in zip(turb.filters(), turb.scales.length):
+        tau = length / turb.airspeed
+        dt = pole_dt * tau
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")
+            phi, q = flt.discretise(dt)
+
+        def transition(s):
+            return np.array([[math.exp(-s / tau)]]) if flt.order == 1 else math.exp(-s / tau) * np.array([[1.0, 0.0], [s / tau, 1.0]])
+
+        np.testing.assert_allclose(phi, transition(dt), rtol=1e-13, atol=1e-13)  # Phi <= 1
+        noise = math.pi * np.outer(flt.b, flt.b)
+        exact, _ = quad_vec(lambda s: transition(s) @ noise @ transition(s).T, 0.0, min(dt, 60.0 * tau), epsabs=0.0, epsrel=1e-13)
+        np.testing.assert_allclose(q, exact, rtol=1e-11, atol=1e-13 * np.abs(exact).max())
 
 
 def test_sampled_psd_is_the_aliased_dryden_psd():
@@ -278,6 +305,8 @@ BAD = [
     (lambda: DrydenTurbulence(airspeed=5.0, altitude=3.0, intensity=-2.0), "intensity must be one of"),
     (lambda: DrydenTurbulence(airspeed=5.0, altitude=500.0, intensity=10.0), "above 1000 ft"),
     (lambda: DrydenTurbulence(airspeed=5.0, altitude=3.0, direction=math.nan), "direction must be finite"),
+    (lambda: DrydenTurbulence(airspeed=1e300, altitude=2.0, intensity="severe"), "airspeed must be in [0.0001784, 2e+06] m/s at this altitude"),
+    (lambda: DrydenTurbulence(airspeed=1e-300, altitude=2.0, intensity=10.0), "airspeed must be in [0.0001784, 2e+06] m/s at this altitude"),
     (lambda: WindSum(()), "models must be a non-empty tuple"),
     (lambda: WindSum((ConstantWind(), 3.0)), "models[1] must be a wind model"),
 ]
