@@ -4,6 +4,8 @@ it. The streams are captured at the file descriptors (capfd), where C libraries 
 
 from __future__ import annotations
 
+import os
+import socket
 import subprocess
 import sys
 
@@ -91,3 +93,34 @@ def test_numpy_and_scipy_warnings_of_a_dryden_airspeed_out_of_range_are_one_line
                     f'[wind.turbulence]\nairspeed = {airspeed}\naltitude = 2.0\nintensity = "severe"\n')  # fmt: skip
     line = one_line(["fly", "--no-progress", "--scenario", str(path)], capfd)
     assert "turbulent.toml:8: airspeed must be in [0.0001784, 2e+06] m/s at this altitude" in line and line.endswith(f"got {float(airspeed)!r}")
+
+
+def test_glfw_warning_before_views_error_is_gone(tmp_path):
+    """A display that is named but not there: pyGLFW printed its GLFWError warning (two lines) before
+    view's error; the error now quotes GLFW's reason in its one line. A process of its own: GLFW and
+    dm_control's rendering backend are chosen once per process."""
+    env = {k: v for k, v in os.environ.items() if k not in ("MUJOCO_GL", "PYOPENGL_PLATFORM", "WAYLAND_DISPLAY")}
+    env["DISPLAY"] = ":9876"  # no X server answers there
+    done = subprocess.run([sys.executable, "-m", "quadctl", "view", "--duration", "3"], cwd=tmp_path, env=env, capture_output=True, text=True, timeout=600)
+    assert done.returncode == 2 and foreign_lines(done.stderr) == [
+        "quadctl: error: cannot open a window on display ':9876' (GLFW failed to initialise: X11: Failed to open display :9876)"
+    ], done.stderr
+
+
+def test_dask_port_8787_already_in_use_line_is_gone(tmp_path):
+    """dask's scheduler starts its HTTP server at :8787 by default, dashboard or not: with the port taken
+    (another cluster, another user) it warned "Port 8787 is already in use" (three lines) and moved."""
+    pytest.importorskip("distributed")
+    holder = socket.socket()
+    try:
+        holder.bind(("", 8787))
+        holder.listen()
+    except OSError:  # taken already: the case itself
+        pass
+    try:
+        done = subprocess.run([sys.executable, "-m", "quadctl", "montecarlo", "--runs", "1", "--scheduler", "local", "--workers", "1", "--no-progress",
+                               "--no-plots", "--out", str(tmp_path / "sweep")], cwd=tmp_path, capture_output=True, text=True, timeout=600)  # fmt: skip
+    finally:
+        holder.close()
+    assert done.returncode == 0 and done.stdout.strip(), done.stderr
+    assert foreign_lines(done.stderr) == [], done.stderr

@@ -16,6 +16,7 @@ dm_control's viewer needs a window (a display) and renders with GLFW: with no ``
 
 from __future__ import annotations
 
+import logging
 import math
 import os
 import sys
@@ -146,13 +147,30 @@ def view(controller: Any = "ndob-afntsm", scenario: Any = "2", *, width: int = 1
 
     import glfw
 
+    glfw_errors = _keep_glfw_errors(glfw)
     if not glfw.init():
-        raise ConfigError(f"cannot open a window on display {os.environ.get('DISPLAY') or os.environ.get('WAYLAND_DISPLAY')!r} (GLFW failed to initialise)")
+        display = os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")
+        raise ConfigError(f"cannot open a window on display {display!r} (GLFW failed to initialise{': ' + glfw_errors[-1] if glfw_errors else ''})")
     title = f"quadctl: {pol.name} on scenario {env.task.scenario.name} (space: run/pause, backspace: reset, F1: help)"
     try:
         _application(title, width, height, reference_path_drawer(current)).launch(environment_loader=loader, policy=pol)
     except RuntimeError as exc:  # dm_control: "Failed to create window", a GL context that would not start
-        raise ConfigError(f"dm_control's viewer could not start: {exc}") from exc
+        raise ConfigError(f"dm_control's viewer could not start: {exc}{' (GLFW: ' + glfw_errors[-1] + ')' if glfw_errors else ''}") from exc
+
+
+def _keep_glfw_errors(glfw: Any) -> list[str]:
+    """GLFW's error callback set to keep each error's text in the list returned (and in the "glfw" log
+    at DEBUG level): pyGLFW's own prints each as a GLFWError warning on stderr, before the one line
+    that says what failed and quotes the last of them."""
+    errors: list[str] = []
+
+    def keep(code: int, description: bytes) -> None:
+        text = description.decode(errors="replace") if isinstance(description, bytes) else str(description)
+        errors.append(text)
+        logging.getLogger("glfw").debug("GLFW error %s: %s", code, text)
+
+    glfw.set_error_callback(keep)
+    return errors
 
 
 __all__ = ["view", "check_display", "follow_vehicle", "reference_path_drawer", "NO_DISPLAY"]

@@ -18,6 +18,7 @@ POLL_S = 0.2  # how often a waiting thread looks at the signal flag
 # reads what to warm from the environment variable it names)
 PRELOAD = "quadctl.montecarlo.warm"
 WARM_ENVIRONMENT = "QUADCTL_SWEEP_WARM"
+SCHEDULER_HTTP_ADDRESS = "127.0.0.1:0"  # a local cluster's scheduler HTTP server: any free port, this machine only
 
 
 def connect_remote(address: str):
@@ -136,8 +137,11 @@ def _local_cluster(workers: int, warm: str, start: ClusterStart):
             else:
                 os.environ[WARM_ENVIRONMENT] = before
     with dask.config.set({"distributed.worker.multiprocessing-method": "forkserver"}):
-        # silence_logs: the workers' warnings (e.g. about flights cut off by a stop) are not the user's news
-        return LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None, silence_logs=logging.ERROR)
+        # silence_logs: the workers' warnings (e.g. about flights cut off by a stop) are not the user's news.
+        # No dashboard; the scheduler's HTTP server (health, metrics) still starts, on a free port of the
+        # loopback: at dask's default :8787, taken by another cluster, dask warns on stderr and moves.
+        return LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=SCHEDULER_HTTP_ADDRESS,
+                            scheduler_kwargs={"dashboard": False}, silence_logs=logging.ERROR)  # fmt: skip
 
 
 def shut_down(client, running: list, *, ours: bool, hurry: bool) -> None:
