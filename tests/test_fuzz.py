@@ -20,6 +20,8 @@ import contextlib
 import io
 import json
 import math
+import os
+import tempfile
 import warnings
 import zipfile
 from collections import Counter
@@ -40,9 +42,24 @@ FUZZ_CASES: Counter[str] = Counter()  # examples executed (hypothesis's generati
 FUZZ = settings(deadline=None, derandomize=True, database=None, suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
 
 
+@contextlib.contextmanager
+def stderr_descriptor_into(err: io.StringIO):
+    """File descriptor 2 into ``err`` too: what C libraries print (MuJoCo's warnings) bypasses sys.stderr."""
+    saved = os.dup(2)
+    with tempfile.TemporaryFile() as caught:
+        os.dup2(caught.fileno(), 2)
+        try:
+            yield
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+            caught.seek(0)
+            err.write(caught.read().decode(errors="replace"))
+
+
 def run(argv: list[str]) -> tuple[int, str, str]:
     out, err = io.StringIO(), io.StringIO()
-    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err), warnings.catch_warnings():
+    with stderr_descriptor_into(err), contextlib.redirect_stdout(out), contextlib.redirect_stderr(err), warnings.catch_warnings():
         warnings.simplefilter("error")  # numpy's RuntimeWarnings and the like are noise a user would see
         warnings.filterwarnings("ignore", category=DeprecationWarning)  # third-party imports
         try:
@@ -88,7 +105,18 @@ OPTIONS = {
     "--control-dt": st.sampled_from(["0.009", "0.018", "0.01", "1e308", *NUMBERS]),
     "--duration": st.sampled_from(["2.5", "3", "2", "1", "1e6", *NUMBERS]),
     "--set": st.sampled_from(["kp=2", "bogus=1", "eta_position=[1, 2]", "c=x", "=", "loop.virtual_limits.ux_max=-3"]),
-    "--stage": st.sampled_from(["nope", "torque-limit:limit=abc", "torque-limit:", "sensor-noise:position=-1", ":"]),
+    "--stage": st.sampled_from(
+        [
+            "nope",
+            "torque-limit:limit=abc",
+            "torque-limit:",
+            "sensor-noise:position=-1",
+            ":",
+            "push:torque=[1e308,0,0],start=0,duration=1",
+            "push:force=[1e12,0,0],start=0,duration=1",
+        ]
+    ),  # fmt: skip
+    "--disturbance-scale": st.sampled_from(["1", "0", "1e5", "1e308", *NUMBERS]),
     "--fault": st.sampled_from(["meteor", "rotor1-half", ""]),
     "--dpi": st.sampled_from(["5", "120", "5000", "x"]),
     "--save": st.sampled_from(["NEW", "RESULT", "NOTES", "DIR", "THROUGH", "/dev/full", "DEEP", ""]),
