@@ -37,6 +37,12 @@ MAX_WAVE_FREQUENCY = 1e6
 #: A scenario's disturbance accelerations times ``disturbance_scale``, m/s^2 or rad/s^2: 1e5 g, past
 #: anything a vehicle survives, and far below where MuJoCo's integrator overflows and resets.
 MAX_DISTURBANCE = 1e6
+#: A sensor's noise figure (a standard deviation, a noise density, a bias walk) in its SI unit: a
+#: million metres or radians is no sensor, and the filters' variances (squares) and their products stay
+#: far from overflow.
+MAX_SENSOR_NOISE = 1e6
+#: A sensor's latency, control steps (each held in the stage's memory).
+MAX_LATENCY_STEPS = 10_000
 
 
 def check_seed(seed: object, parameter: str = "seed") -> int:

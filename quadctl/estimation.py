@@ -81,14 +81,15 @@ def estimation_metrics(states: np.ndarray, measured: np.ndarray | None, info: di
     if len(states) == 0:
         rms = {"position_rms": math.nan, "velocity_rms": math.nan, "attitude_rms": math.nan}
     else:
-        dp = states[:, 0:3] - measured[:, 0:3]
-        dv = states[:, 6:9] - measured[:, 6:9]
-        angle = attitude_errors(states[:, 3:6], measured[:, 3:6])
-        rms = {
-            "position_rms": float(np.sqrt(np.mean(np.sum(dp * dp, axis=1)))),
-            "velocity_rms": float(np.sqrt(np.mean(np.sum(dv * dv, axis=1)))),
-            "attitude_rms": float(np.sqrt(np.mean(angle * angle))),
-        }
+        with np.errstate(over="ignore", invalid="ignore"):  # an estimate run away to 1e200: its RMS is inf, not a warning
+            dp = states[:, 0:3] - measured[:, 0:3]
+            dv = states[:, 6:9] - measured[:, 6:9]
+            angle = attitude_errors(states[:, 3:6], measured[:, 3:6])
+            rms = {
+                "position_rms": float(np.sqrt(np.mean(np.sum(dp * dp, axis=1)))),
+                "velocity_rms": float(np.sqrt(np.mean(np.sum(dv * dv, axis=1)))),
+                "attitude_rms": float(np.sqrt(np.mean(angle * angle))),
+            }
     return {**rms, **{k: v for k, v in report.items()}, "samples": int(len(states))}
 
 

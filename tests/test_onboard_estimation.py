@@ -156,17 +156,42 @@ def test_bad_sensor_pipelines_are_refused_before_the_flight(stages, parameter):
 
 
 @pytest.mark.parametrize("text, parameter", [
-    ("imu:gyro_density=-1.0", "imu.gyro_density must be >= 0"),
-    ("imu:accel_walk=-0.1", "imu.accel_walk must be >= 0"),
-    ("mocap:position_noise=-0.001", "mocap.position_noise must be >= 0"),
+    ("imu:gyro_density=-1.0", r"imu.gyro_density must be in \[0, 1e\+06\]"),
+    ("imu:accel_walk=-0.1", r"imu.accel_walk must be in \[0, 1e\+06\]"),
+    ("mocap:position_noise=-0.001", r"mocap.position_noise must be in \[0, 1e\+06\]"),
     ("mocap:dropout=1.0", "mocap.dropout must be in"),
     ("imu:rate=-5.0", "imu.rate must be > 0"),
-    ("ekf:model_gyro=-1.0", "ekf.model_gyro must be >= 0"),
+    ("ekf:model_gyro=-1.0", r"ekf.model_gyro must be in \[0, 1e\+06\]"),
 ])  # fmt: skip
 def test_negative_noise_is_refused_in_one_line(text, parameter):
     with pytest.raises(ConfigError, match=parameter) as err:
         parse_stage(text)
     assert "\n" not in str(err.value)
+
+
+@pytest.mark.parametrize("stages, message", [
+    (["imu:accel_density=1e300", "mocap", "ekf"], r"imu\.accel_density must be in \[0, 1e\+06\] \(a sensor's noise figure in its SI unit\), got 1e\+300"),
+    (["imu", "mocap:position_noise=1e300", "ekf"], r"mocap\.position_noise must be in \[0, 1e\+06\]"),
+    (["imu", "mocap", "ekf:model_accel=1e300"], r"ekf\.model_accel must be in \[0, 1e\+06\]"),
+    (["imu", "mocap", "ekf:initial_velocity=1e300"], r"ekf\.initial_velocity must be in \[0, 1e\+06\]"),
+    (["imu", "mocap:latency=1e300", "ekf"], r"mocap\.latency must be at most 10,000 control steps \(control_dt = 0\.009 s\), got 1e\+300"),
+])  # fmt: skip
+def test_ekf_noise_figures_and_latency_of_1e300_are_one_line_not_a_traceback(stages, message, recwarn):
+    """The filter squares each noise figure into a variance (OverflowError at 1e300, RuntimeWarnings
+    before it) and mocap holds one row per latency step (ValueError: maximum dimension exceeded)."""
+    with pytest.raises(ConfigError, match=message) as err:
+        fly("pid", "1", stages=[parse_stage(s) for s in stages], duration=3.0)
+    assert "\n" not in str(err.value) and [str(w.message) for w in recwarn] == []
+
+
+@pytest.mark.parametrize("estimator", ["ekf", "complementary"])
+def test_sensors_at_their_noise_bound_fly_without_a_warning(estimator, recwarn):
+    """Every noise figure at MAX_SENSOR_NOISE: the estimate runs away, with no RuntimeWarning on the
+    way (at 1e300 the complementary filter's RMS overflowed in numpy): the bound leaves room for none."""
+    imu = "imu:" + ",".join(f"{k}=1e6" for k in ("accel_density", "gyro_density", "accel_walk", "gyro_walk", "accel_bias", "gyro_bias"))
+    result = fly("pid", "1", stages=[parse_stage(s) for s in (imu, "mocap:position_noise=1e6,attitude_noise=1e6", estimator)], duration=3.0)
+    estimation = result.metrics().estimation
+    assert estimation["position_rms"] > 1e3 and [str(w.message) for w in recwarn] == []
 
 
 def test_a_plant_without_sensors_is_refused():
@@ -262,7 +287,7 @@ def test_scenario_files_carry_onboard_sensors(tmp_path):
     assert [s.split("(")[0] for s in r.info["stages"]["sensor"]] == ["Imu", "Mocap", "Ekf"]
     bad = tmp_path / "bad.toml"
     bad.write_text(good.read_text(encoding="utf-8").replace("gyro_bias = 0.01", "gyro_bias = -0.01"), encoding="utf-8")
-    with pytest.raises(ConfigError, match=r"bad.toml:\d+: imu.gyro_bias must be >= 0"):
+    with pytest.raises(ConfigError, match=r"bad.toml:\d+: imu.gyro_bias must be in \[0, 1e\+06\]"):
         load_scenario_file(bad)
 
 

@@ -20,6 +20,7 @@ from typing import Any
 
 import numpy as np
 
+from quadctl.bounds import MAX_SENSOR_NOISE
 from quadctl.errors import ConfigError
 from quadctl.layout import index_layout
 
@@ -78,9 +79,9 @@ def whole_steps(parameter: str, rate: float | None, control_dt: float) -> int:
 
 
 def check_density(parameter: str, value: float) -> float:
-    """A noise density, random walk or standard deviation: >= 0 and finite."""
-    if not (isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value) and value >= 0.0):
-        raise ConfigError(f"{parameter} must be >= 0 and finite, got {value!r}")
+    """A noise density, random walk or standard deviation: in [0, MAX_SENSOR_NOISE] (quadctl.bounds)."""
+    if not (isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value) and 0.0 <= value <= MAX_SENSOR_NOISE):
+        raise ConfigError(f"{parameter} must be in [0, {MAX_SENSOR_NOISE:g}] (a sensor's noise figure in its SI unit), got {value!r}")
     return float(value)
 
 

@@ -21,6 +21,7 @@ from typing import ClassVar
 
 import numpy as np
 
+from quadctl.bounds import MAX_LATENCY_STEPS
 from quadctl.errors import require
 from quadctl.frames import quat_multiply
 from quadctl.njit import njit
@@ -168,7 +169,8 @@ class Mocap(SensorStage):
     def __post_init__(self) -> None:
         check_density("mocap.position_noise", self.position_noise)
         check_density("mocap.attitude_noise", self.attitude_noise)
-        check_density("mocap.latency", self.latency)
+        ok = isinstance(self.latency, (int, float)) and not isinstance(self.latency, bool) and math.isfinite(self.latency) and self.latency >= 0.0
+        require(ok, "mocap.latency", ">= 0 s and finite", self.latency)
         require(isinstance(self.dropout, (int, float)) and 0.0 <= self.dropout < 1.0, "mocap.dropout", "in [0, 1)", self.dropout)
         if self.rate is not None:
             require(isinstance(self.rate, (int, float)) and math.isfinite(self.rate) and self.rate > 0.0, "mocap.rate", "> 0 Hz and finite", self.rate)
@@ -182,6 +184,9 @@ class Mocap(SensorStage):
             "mocap.latency",
             f"a whole number of control steps (control_dt = {flight.control_dt:g} s)",
             self.latency,
+        )
+        require(
+            latency <= MAX_LATENCY_STEPS, "mocap.latency", f"at most {MAX_LATENCY_STEPS:,} control steps (control_dt = {flight.control_dt:g} s)", self.latency
         )
         rng = np.random.default_rng([flight.seed, MOCAP_STREAM, flight.position])
         draws = rng.standard_normal((flight.steps, 7)) * np.array([self.position_noise] * 3 + [self.attitude_noise] * 3 + [1.0])

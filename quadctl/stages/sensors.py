@@ -20,6 +20,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from quadctl.njit import njit
 
+from quadctl.bounds import MAX_LATENCY_STEPS
 from quadctl.errors import UnknownNameError, require
 from quadctl.stages.base import FlightContext, SensorStage
 from quadctl.state import STATE_FIELDS
@@ -119,7 +120,7 @@ class SensorLatency(SensorStage):
     kernel = _latency
 
     def __post_init__(self) -> None:
-        require(isinstance(self.steps, int) and 0 <= self.steps <= 10_000, "latency steps", "an integer in [0, 10000]", self.steps)
+        require(isinstance(self.steps, int) and 0 <= self.steps <= MAX_LATENCY_STEPS, "latency steps", f"an integer in [0, {MAX_LATENCY_STEPS}]", self.steps)
 
     def prepare(self, flight: FlightContext) -> tuple[np.ndarray, np.ndarray]:
         return np.zeros((self.steps + 1) * 12), np.array([float(self.steps)])
