@@ -145,3 +145,12 @@ def test_disturbance_scale_at_the_bound_flies_and_the_peak_bounds_every_played_v
         assert FlightSpec(scenario=name, disturbance_scale=scale).disturbance_scale == scale
         with pytest.raises(ConfigError, match="disturbance_scale"):
             FlightSpec(scenario=name, disturbance_scale=np.nextafter(scale, np.inf))
+
+
+def test_scenario_disturbance_beyond_the_bound_names_the_signal_not_the_scale(tmp_path, no_flight, capsys):
+    """A scenario's own disturbance of 1e300 m/s^2 flew (MuJoCo reset at once); bounded where it is
+    declared, by the same MAX_DISTURBANCE, it is refused naming the signal, not disturbance_scale."""
+    path = tmp_path / "pushy.toml"
+    path.write_text("duration = 4.0\ntransient = 1.0\n" + WAYPOINT + "[[disturbance.d_x]]\nstart = 0\nconstant = 1e300\n")
+    line = one_line(["fly", "--scenario", str(path)], capsys)
+    assert "pushy.toml:1: scenario 'pushy': d_x must be at most 1e+06 m/s^2 or rad/s^2 in magnitude" in line and "disturbance_scale" not in line

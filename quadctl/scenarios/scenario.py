@@ -10,7 +10,7 @@ from typing import Any
 
 import numpy as np
 
-from quadctl.bounds import check_duration
+from quadctl.bounds import MAX_DISTURBANCE, check_duration
 from quadctl.errors import ConfigError, require
 from quadctl.scenarios.signals import PiecewiseSignal
 from quadctl.state import Reference
@@ -68,6 +68,14 @@ class Scenario:
         for label, signal in self._signals():
             if not signal_is_finite(signal, self.duration):
                 raise ConfigError(f"scenario {self.name!r}: {label} is not finite on [0, {self.duration:g}] s (with its first two derivatives)")
+        for label, signal in self._signals()[4:]:  # the disturbances: bounded as a scaled one is (check_disturbance_scale)
+            peak = signal_peak(signal, self.duration)
+            require(
+                peak <= MAX_DISTURBANCE,
+                f"scenario {self.name!r}: {label}",
+                f"at most {MAX_DISTURBANCE:g} m/s^2 or rad/s^2 in magnitude (its pieces' |constant| + sum of |amplitude|)",
+                peak,
+            )
 
     @functools.cached_property
     def disturbance_peak(self) -> float:
