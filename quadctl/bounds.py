@@ -43,6 +43,9 @@ MAX_DISTURBANCE = 1e6
 MAX_SENSOR_NOISE = 1e6
 #: A sensor's latency, control steps (each held in the stage's memory).
 MAX_LATENCY_STEPS = 10_000
+#: Flights in one command's work (a sweep, a study, a ranking): a sweep's table is held in memory (~1 kB
+#: a flight), and two million flights of the paper's 40 s are days of both cores.
+MAX_FLIGHTS = 2_000_000
 
 
 def check_seed(seed: object, parameter: str = "seed") -> int:
@@ -103,6 +106,12 @@ def check_disturbance_scale(scale: float, peak: float, parameter: str = "disturb
                 f"<= {MAX_DISTURBANCE / peak:.6g} here (the scenario's disturbances reach {peak:g} m/s^2 or rad/s^2, scaled at most {MAX_DISTURBANCE:g})",
                 scale)  # fmt: skip
     return scale
+
+
+def check_flights(count: int, parameter: str, value: object, per: int = 1, what: str = "") -> None:
+    """``count`` flights (``value`` of ``parameter`` x ``per`` flights each) within :data:`MAX_FLIGHTS`."""
+    bound = f"<= {MAX_FLIGHTS // max(per, 1):,}{' here (' + what + ')' if what else ''}: at most {MAX_FLIGHTS:,} flights in one run"
+    require(count <= MAX_FLIGHTS, parameter, bound, value)
 
 
 def usable_cores() -> int:

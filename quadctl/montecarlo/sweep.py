@@ -14,14 +14,12 @@ from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
-from quadctl.bounds import check_disturbance_scale
+from quadctl.bounds import check_disturbance_scale, check_flights
 from quadctl.errors import require
 from quadctl.executor import Executor, Interrupted
 from quadctl.montecarlo.sampling import Perturbations, check_fly_options, index
 from quadctl.montecarlo.store import Key, SweepDirectory
 from quadctl.montecarlo.table import SweepJob, error_row, fly_key, rows_table
-
-MAX_FLIGHTS = 2_000_000  # the table of a sweep is held in memory: ~1 kB a flight
 
 
 class SweepInterrupted(Interrupted):
@@ -85,7 +83,7 @@ def run_montecarlo(
         ids = sorted({index("sample_id", i) for i in sample_ids})
         require(len(ids) >= 1, "sample_ids", "at least one sample id", ids)
     flights = len(ids) * len(names)
-    require(flights <= MAX_FLIGHTS, "flights (runs x controllers)", f"<= {MAX_FLIGHTS:,} in one sweep (its table is held in memory)", flights)
+    check_flights(flights, "runs", len(ids), len(names), f"{len(names)} controller{'s' if len(names) > 1 else ''}")
     check_fly_options(fly_options)
 
     def warm() -> str:  # what a local dask cluster's fork server flies first (quadctl.montecarlo.warm imports dask)

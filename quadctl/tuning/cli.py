@@ -74,6 +74,7 @@ def config_from_args(args: argparse.Namespace):
 
 
 def cmd_tune(args: argparse.Namespace) -> int:
+    from quadctl.bounds import check_flights
     from quadctl.errors import require
     from quadctl.progress import progress_bar
     from quadctl.extras import require_extra
@@ -84,6 +85,8 @@ def cmd_tune(args: argparse.Namespace) -> int:
 
     require(args.heldout_samples >= 0, "--heldout-samples", ">= 0", args.heldout_samples)
     config = config_from_args(args)  # every option checked before a cluster starts
+    per = len(config.conditions.scenarios) * len(config.conditions.starts)
+    check_flights(args.heldout_samples * per, "--heldout-samples", args.heldout_samples, per, f"{per} flights a draw: scenarios x starts")
     flights = FlightPool(args.scheduler, n_workers=args.workers, parameter="--workers")  # scheduler and workers checked before anything is made
     storage = Path(args.storage) if args.storage is not None else Path("results/tune") / f"{config.name}.db"
     out = Path(args.out) if args.out is not None else Path("results/tune") / f"{config.name}.toml"
@@ -104,7 +107,10 @@ def cmd_rank(args: argparse.Namespace) -> int:
     from quadctl.tuning.flights import FlightPool
     from quadctl.tuning.rank import check_rank_outputs, rank_vehicle, studies_dir
 
-    studies = studies_dir(args.vehicle, args.studies)  # before a cluster starts
+    from quadctl.tuning.conditions import training_conditions
+
+    training_conditions(args.vehicle, samples=args.samples)  # --samples bounded, as every flight count, before a cluster starts
+    studies = studies_dir(args.vehicle, args.studies)
     check_rank_outputs(args.vehicle, studies, args.out)
     out = Path(args.out)
     with FlightPool(args.scheduler, n_workers=args.workers, parameter="--workers") as pool:

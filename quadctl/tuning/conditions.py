@@ -20,6 +20,7 @@ import dataclasses
 import math
 from typing import Any, NamedTuple
 
+from quadctl.bounds import check_flights
 from quadctl.errors import require
 from quadctl.montecarlo.sampling import Perturbations
 from quadctl.scenarios import Scenario, get_scenario
@@ -61,6 +62,8 @@ class Conditions:
         from quadctl.spec import STARTS
 
         require(len(self.starts) >= 1 and all(s in STARTS for s in self.starts), "starts", f"one or more of {', '.join(STARTS)}", self.starts)
+        per = len(self.scenarios) * len(self.starts)
+        check_flights(self.samples * per, "samples", self.samples, per, f"{per} flights a draw: scenarios x starts")
         from quadctl.plant.registry import PLANTS
 
         PLANTS.get(self.plant)  # an unknown plant (or one whose entry point fails) is one line before any flight, not every flight failing

@@ -21,6 +21,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from quadctl.bounds import check_flights
 from quadctl.errors import ConfigError, require
 from quadctl.tuning.conditions import Conditions
 from quadctl.tuning.objective import Objective, Score, penalised, score
@@ -51,6 +52,9 @@ class StudyConfig:
             v = getattr(self, name)
             require(isinstance(v, int) and v >= (0 if name == "seed" else 1), name, "an integer >= 1" if name != "seed" else "an integer >= 0", v)
         require(isinstance(self.startup, int) and self.startup >= 0, "startup", "an integer >= 0", self.startup)
+        c = self.conditions
+        per = len(c.scenarios) * len(c.starts) * c.samples
+        check_flights(self.trials * per, "trials", self.trials, per, f"{per} flights a candidate")
         if self.space is None:
             object.__setattr__(self, "space", space_for(self.controller))
 

@@ -268,3 +268,23 @@ def test_a_sigint_while_a_batch_is_asked_is_delivered_once_the_batch_is_whole(tm
     study = optuna.load_study(study_name=config.name, storage=f"sqlite:///{tmp_path / 'cut.db'}")
     running = study.get_trials(states=(optuna.trial.TrialState.RUNNING,))
     assert len(running) == config.batch and all(len(t.params) == len(config.space) for t in running)  # asked whole
+
+
+@pytest.mark.parametrize("option, value, message", [
+    ("--trials", "1000000000000", "trials must be <= 500,000 here (4 flights a candidate): at most 2,000,000 flights in one run, got 1000000000000"),
+    ("--samples", "1000000000000", "samples must be <= 500,000 here (4 flights a draw: scenarios x starts): at most 2,000,000 flights"),
+    ("--heldout-samples", "1000000000000", "--heldout-samples must be <= 500,000 here (4 flights a draw: scenarios x starts)"),
+])  # fmt: skip
+def test_tune_flight_counts_beyond_max_flights_are_one_line_before_the_study(option, value, message, tmp_path, fake, capsys):
+    """--trials 1e12 was accepted and flew until killed; every count of flights is bounded as a sweep's
+    (MAX_FLIGHTS), before the storage is made."""
+    argv = tune(tmp_path)
+    argv[argv.index(option) + 1] = value
+    assert message in one_line(argv, capsys)
+    assert fake.flown == 0 and list(tmp_path.iterdir()) == []
+
+
+def test_rank_samples_beyond_max_flights_are_one_line_before_any_flight(tmp_path, fake, capsys):
+    line = one_line(["rank", "--samples", "1000000000", "--scheduler", "serial", "--out", str(tmp_path / "rank")], capsys)
+    assert "samples must be <= 500,000 here (4 flights a draw: scenarios x starts): at most 2,000,000 flights in one run" in line
+    assert fake.flown == 0 and list(tmp_path.iterdir()) == []
