@@ -34,6 +34,18 @@ MAX_FLIGHT_BYTES = 2 * 2**30
 MAX_SCENARIO_FILE_BYTES = 1 * 2**20
 #: A disturbance or trajectory wave's frequency, rad/s (the second derivative carries frequency^2).
 MAX_WAVE_FREQUENCY = 1e6
+#: A scenario's disturbance accelerations times ``disturbance_scale``, m/s^2 or rad/s^2: 1e5 g, past
+#: anything a vehicle survives, and far below where MuJoCo's integrator overflows and resets.
+MAX_DISTURBANCE = 1e6
+#: A sensor's noise figure (a standard deviation, a noise density, a bias walk) in its SI unit: a
+#: million metres or radians is no sensor, and the filters' variances (squares) and their products stay
+#: far from overflow.
+MAX_SENSOR_NOISE = 1e6
+#: A sensor's latency, control steps (each held in the stage's memory).
+MAX_LATENCY_STEPS = 10_000
+#: Flights in one command's work (a sweep, a study, a ranking): a sweep's table is held in memory (~1 kB
+#: a flight), and two million flights of the paper's 40 s are days of both cores.
+MAX_FLIGHTS = 2_000_000
 
 
 def check_seed(seed: object, parameter: str = "seed") -> int:
@@ -100,6 +112,23 @@ def check_threads(threads: object, num_envs: int, parameter: str = "threads") ->
     ok = isinstance(threads, numbers.Integral) and not isinstance(threads, bool) and 1 <= int(threads) <= limit
     require(ok, parameter, f"an integer in [1, {limit}] (at most one per sub-environment, {WORKERS_PER_CORE} per usable core)", threads)
     return int(threads)  # type: ignore[arg-type]
+
+
+def check_disturbance_scale(scale: float, peak: float, parameter: str = "disturbance_scale") -> float:
+    """``scale`` (finite, >= 0: :func:`check_flight_draws`) times ``peak``, the largest magnitude the
+    scenario's disturbances reach (:attr:`quadctl.scenarios.Scenario.disturbance_peak`), within
+    :data:`MAX_DISTURBANCE`: checked before the tables are evaluated, so that 1e308 is one line."""
+    if peak > 0.0:
+        require(scale <= MAX_DISTURBANCE / peak, parameter,
+                f"<= {MAX_DISTURBANCE / peak:.6g} here (the scenario's disturbances reach {peak:g} m/s^2 or rad/s^2, scaled at most {MAX_DISTURBANCE:g})",
+                scale)  # fmt: skip
+    return scale
+
+
+def check_flights(count: int, parameter: str, value: object, per: int = 1, what: str = "") -> None:
+    """``count`` flights (``value`` of ``parameter`` x ``per`` flights each) within :data:`MAX_FLIGHTS`."""
+    bound = f"<= {MAX_FLIGHTS // max(per, 1):,}{' here (' + what + ')' if what else ''}: at most {MAX_FLIGHTS:,} flights in one run"
+    require(count <= MAX_FLIGHTS, parameter, bound, value)
 
 
 def usable_cores() -> int:

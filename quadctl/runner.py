@@ -125,9 +125,8 @@ class Flight:
 
         tables = flight_tables(scen, n, control_dt, substeps, physics_dt, disturbance_time_shift)  # shared, read-only
         t_ctrl, ref_array, t_phys, dist = tables.t_control, tables.reference, tables.t_physics, tables.disturbances
-        if disturbance_scale != 1.0:
+        if disturbance_scale != 1.0:  # bounded by the spec (check_disturbance_scale): the product is finite
             dist = dist * disturbance_scale
-            check_scaled_disturbances(dist, disturbance_scale)
 
         r0 = Reference(*ref_array[0].tolist())
         pose = (0.0,) * 6 if start == "origin" else (r0.x, r0.y, r0.z, 0.0, 0.0, r0.psi)
@@ -139,7 +138,7 @@ class Flight:
             context = FlightContext(n, control_dt, physics_dt, seed, vehicle, nominal, sim, len(group))
             with declared_at(stage):  # a stage of a scenario file: its errors name the file and line it was declared at
                 if stage.kind == "environment":  # the world's accelerations join the scenario's, before the flight
-                    dist = add_disturbance(dist, stage.disturbance(context, t_phys), t_phys)
+                    dist = add_disturbance(dist, stage_disturbance(stage, context, t_phys), t_phys)
                     group.append((stage, *(stage.prepare(context) if stage.in_step else (None, None))))
                 else:
                     group.append((stage, *stage.prepare(context)))
@@ -243,12 +242,6 @@ class Flight:
         )
 
 
-def check_scaled_disturbances(dist: np.ndarray, disturbance_scale: float) -> None:
-    """The disturbances scaled before the flight stay finite (1e308 x a 2 m/s^2 wave is inf: MuJoCo would
-    reset at the first step)."""
-    require(bool(np.isfinite(dist).all()), "disturbance_scale", "small enough that the scaled disturbances stay finite", disturbance_scale)
-
-
 @contextlib.contextmanager
 def declared_at(stage: Any):
     """A ConfigError of ``stage``'s preparation (a sensor period that is no multiple of this flight's
@@ -267,6 +260,19 @@ def _accumulated(acc: np.ndarray, tap: np.ndarray) -> dict[str, Any]:
     from quadctl.flight.tap import metrics_from_accumulator
 
     return metrics_from_accumulator(acc, tap).to_dict()
+
+
+def stage_disturbance(stage: Any, context: FlightContext, t: np.ndarray) -> np.ndarray:
+    """An environment stage's accelerations on the physics times ``t``, checked finite before the
+    flight (a push of 1e308 N m about an axis of 0.02 kg m^2 is inf), computed without numpy's
+    overflow warnings: the answer is the message."""
+    with np.errstate(all="ignore"):
+        more = np.asarray(stage.disturbance(context, t))
+    if more.dtype.kind == "f" and not np.isfinite(more).all():
+        bad = np.argwhere(~np.isfinite(more))[0]
+        require(False, f"{stage.describe()}'s disturbance at t = {t[bad[0]]:.3f} s", "finite (its accelerations: force / mass, torque / inertia)",
+                float(more[tuple(bad)]))  # fmt: skip
+    return more
 
 
 def add_disturbance(dist: np.ndarray, more: np.ndarray, t: np.ndarray) -> np.ndarray:

@@ -33,8 +33,11 @@ def run(args: argparse.Namespace) -> int:
     from quadctl.tuning.flights import FlightPool
     from quadctl.tuning.rank import check_rank_outputs, rank_vehicle, studies_dir
 
+    from quadctl.tuning.conditions import training_conditions
+
     vehicle = spec_from_args(args, "rank").vehicle  # checked as every flight's vehicle is
-    studies = studies_dir(vehicle, args.studies)  # before a cluster starts
+    training_conditions(vehicle, samples=args.samples)  # --samples bounded, as every flight count, before a cluster starts
+    studies = studies_dir(vehicle, args.studies)
     check_rank_outputs(vehicle, studies, args.out)
     out = Path(args.out)
     with FlightPool(args.scheduler, n_workers=args.workers, parameter="--workers") as pool:

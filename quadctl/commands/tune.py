@@ -50,6 +50,7 @@ def config_from_args(args: argparse.Namespace):  # noqa: ANN201  (StudyConfig)
 
 
 def run(args: argparse.Namespace) -> int:
+    from quadctl.bounds import check_flights
     from quadctl.errors import require
     from quadctl.progress import progress_bar
     from quadctl.extras import require_extra
@@ -60,6 +61,8 @@ def run(args: argparse.Namespace) -> int:
 
     require(args.heldout_samples >= 0, "--heldout-samples", ">= 0", args.heldout_samples)
     config = config_from_args(args)  # every option checked before a cluster starts
+    per = len(config.conditions.scenarios) * len(config.conditions.starts)
+    check_flights(args.heldout_samples * per, "--heldout-samples", args.heldout_samples, per, f"{per} flights a draw: scenarios x starts")
     flights = FlightPool(args.scheduler, n_workers=args.workers, parameter="--workers")  # scheduler and workers checked before anything is made
     storage = Path(args.storage) if args.storage is not None else Path("results/tune") / f"{config.name}.db"
     out = Path(args.out) if args.out is not None else Path("results/tune") / f"{config.name}.toml"

@@ -61,7 +61,7 @@ from quadctl.flight.record import divergence_code, failure_dict, failure_of
 from quadctl.model import PAPER_TIMESTEP
 from quadctl.plant.base import clamp_command, nan_command_error
 from quadctl.plant.mujoco_plant import mujoco_measure
-from quadctl.runner import nominal_params, vehicle_for_flight
+from quadctl.runner import nominal_params, stage_disturbance, vehicle_for_flight
 from quadctl.spec import DivergenceLimits, FlightSpec
 from quadctl.scenarios import Scenario
 from quadctl.stages.base import EnvironmentStage, FlightContext
@@ -271,11 +271,7 @@ class TrackingTask(control.Task):
         extra = np.arange(n, n + 1 + int(self.ahead.max())) * control_dt  # t_n and the preview past the end
         self.references = np.ascontiguousarray(np.concatenate([scen.reference(self.time), scen.reference(extra)]))
         t_phys = np.arange(n * substeps) * physics_dt
-        self.disturbances = np.ascontiguousarray(disturbance_scale * scen.disturbances(t_phys + disturbance_time_shift))
-        if disturbance_scale != 1.0:
-            from quadctl.runner import check_scaled_disturbances
-
-            check_scaled_disturbances(self.disturbances, disturbance_scale)
+        self.disturbances = np.ascontiguousarray(disturbance_scale * scen.disturbances(t_phys + disturbance_time_shift))  # bounded by the spec
         r0 = Reference(*self.references[0].tolist())
         pose = (0.0,) * 6 if start == "origin" else (r0.x, r0.y, r0.z, 0.0, 0.0, r0.psi)
         self.pose = tuple(a + b for a, b in zip(pose, start_offset))
@@ -491,7 +487,7 @@ def environment(spec: FlightSpec, *, preview: Sequence[float] = PREVIEW, reward:
                         reward=reward, plant=spec.plant)  # fmt: skip
     for position, stage in enumerate(stages):  # as fly: the world's accelerations join the scenario's, before the episode
         context = FlightContext(task.steps, control_dt, physics_dt, int(seed), vehicle, nominal, physics, position)
-        task.add_disturbances(stage.disturbance(context, np.arange(task.steps * task.substeps) * physics_dt), stage.describe())
+        task.add_disturbances(stage_disturbance(stage, context, np.arange(task.steps * task.substeps) * physics_dt), stage.describe())
     options = {"seed": int(seed), "plant": spec.plant, "vehicle": spec.vehicle, "start": spec.start, "inertia_variation": spec.inertia_variation,
                "mass_variation": spec.mass_variation, "disturbance_scale": spec.disturbance_scale, "disturbance_time_shift": spec.disturbance_time_shift,
                "start_offset": list(spec.start_offset), "physics_dt": physics_dt, "control_dt": control_dt}  # fmt: skip
