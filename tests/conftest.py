@@ -171,6 +171,14 @@ def _started_by_us() -> bool:
     return frame is not None and frame.f_code.co_filename.startswith(_TEST_FOLDERS)
 
 
+def pytest_configure(config: pytest.Config) -> None:
+    # CPython before 3.11.8 can fail while pytest formats a long failure's traceback ("AST constructor
+    # recursion depth mismatch", fixed by python/cpython#113035), which ends a pytest-xdist worker with
+    # an INTERNALERROR; Python's own traceback format never parses the source.
+    if sys.version_info[:3] < (3, 11, 8) and config.option.tbstyle == "auto":
+        config.option.tbstyle = "native"
+
+
 @pytest.hookimpl(wrapper=True)
 def pytest_runtest_call(item: pytest.Item):
     """Hold the test to its tier's definition (module doc) while it runs."""

@@ -104,7 +104,7 @@ def test_the_main_job_needs_no_extra(tmp_path):
     writes its tables, figures and recordings with every extra's packages missing."""
     code = (
         "from quadctl.reproduce import write_reproduction\n"
-        "write_reproduction('out', videos=False, scenarios=('1',), timings=('zoh',), starts=('origin',), processes=1)\n"
+        "write_reproduction('out', videos=False, scenarios=('1',), timings=('zoh',), starts=('origin',), processes=1, members=2)\n"
         "print(sorted(m for m in ('optuna', 'dask', 'distributed', 'pandas', 'gymnasium') if sys.modules.get(m)))"
     )
     proc = without(["optuna", "dask", "distributed", "pandas", "gymnasium"], code, tmp_path)

@@ -139,7 +139,7 @@ def test_the_environment_takes_a_spec_and_refuses_what_a_policy_replaces():
     assert env.spec == spec and env.options["seed"] == 3
     assert env.reset().observation["time"][0] == 0.0
     assert "set_gains do not apply" in _refusal(lambda: qe.load(spec.replace(set_gains={"observer_bandwidth": 3.0})))
-    assert "unknown plant 'analytic'; valid: mujoco, mujoco-generalized" in _refusal(lambda: qe.load(spec.replace(plant="analytic")))
+    assert "unknown plant 'rotors'; valid: mujoco, mujoco-generalized, analytic" in _refusal(lambda: qe.load(spec.replace(plant="rotors")))
 
 
 def test_explain_names_each_part_and_why_it_runs_where_it_does():

@@ -315,7 +315,8 @@ def test_quick_reproduction_writes_recordings_and_videos(reader, tmp_path):
     from quadctl.reproduce import write_reproduction
 
     tiny = {"fps": 1, "width": 64, "height": 48, "draft": True}
-    write_reproduction(tmp_path, figures=False, timings=("zoh",), starts=("origin",), processes=2, video_options=tiny)
+    # the recordings and videos are of member 0 of each cell: two members exercise the ensembles' path
+    write_reproduction(tmp_path, figures=False, timings=("zoh",), starts=("origin",), processes=2, video_options=tiny, members=2)
     names = sorted(p.name for p in tmp_path.iterdir())
     assert names == ["ensemble.csv"] + [f"scenario{s}_{kind}" for s in "12" for kind in ("all_methods.rrd", "ndob-afntsm.mp4", "ndob-afntsm.rrd")] + [
         "tables.md"
@@ -330,7 +331,7 @@ def test_quick_reproduction_writes_recordings_and_videos(reader, tmp_path):
         labels = {c.entity_path.split("/")[2] for c in RrdReader(everyone).stream() if c.entity_path.startswith("/flights/")}
         assert labels == set(controller_names()) and len(labels) >= 5
     with_only = tmp_path / "no_media"
-    write_reproduction(with_only, figures=False, recordings=False, videos=False, scenarios=("1",), timings=("zoh",), starts=("origin",), processes=2)
+    write_reproduction(with_only, figures=False, recordings=False, videos=False, scenarios=("1",), timings=("zoh",), starts=("origin",), processes=2, members=2)
     assert sorted(p.name for p in with_only.iterdir()) == ["ensemble.csv", "tables.md"]
 
 
