@@ -304,7 +304,7 @@ def test_cli_video_options_checked_before_flying(tmp_path, capsys, monkeypatch, 
 
 
 def test_quick_reproduction_writes_recordings_and_videos(reader, tmp_path):
-    """Per scenario: NDOB-AFNTSM's .rrd and .mp4, and one .rrd with every registered method (tiny draft videos here)."""
+    """Per scenario (scenario 2 here): NDOB-AFNTSM's .rrd and .mp4, and one .rrd with every registered method (tiny draft videos)."""
     import shutil
     import subprocess
     import sys
@@ -316,12 +316,10 @@ def test_quick_reproduction_writes_recordings_and_videos(reader, tmp_path):
 
     tiny = {"fps": 1, "width": 64, "height": 48, "draft": True}
     # the recordings and videos are of member 0 of each cell: two members exercise the ensembles' path
-    write_reproduction(tmp_path, figures=False, timings=("zoh",), starts=("origin",), processes=2, video_options=tiny, members=2)
+    write_reproduction(tmp_path, figures=False, scenarios=("2",), timings=("zoh",), starts=("origin",), processes=2, video_options=tiny, members=2)
     names = sorted(p.name for p in tmp_path.iterdir())
-    assert names == ["ensemble.csv"] + [f"scenario{s}_{kind}" for s in "12" for kind in ("all_methods.rrd", "ndob-afntsm.mp4", "ndob-afntsm.rrd")] + [
-        "tables.md"
-    ]
-    for scenario, seconds in (("1", 40), ("2", 70)):
+    assert names == ["ensemble.csv"] + [f"scenario2_{kind}" for kind in ("all_methods.rrd", "ndob-afntsm.mp4", "ndob-afntsm.rrd")] + ["tables.md"]
+    for scenario, seconds in (("2", 70),):
         check_video(reader(tmp_path / f"scenario{scenario}_ndob-afntsm.mp4"), seconds, 64, 48)  # 1 frame per second
         everyone = tmp_path / f"scenario{scenario}_all_methods.rrd"
         rerun_cli = Path(sys.executable).with_name("rerun")

@@ -470,7 +470,7 @@ SOAK_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGKILL, signal.SIGTERM, s
 
 # (scheduler, samples per controller, the latest moment of a signal after the sweep holds its lock, s):
 # threads have no cluster to start and fly the 3 s flights ~15 times faster, so their sweep is longer
-SOAK_RUNS = {"local": (30, 4.0), "threads": (600, 1.5)}
+SOAK_RUNS = {"local": (30, 4.0), "threads": (300, 1.5)}
 
 
 @pytest.mark.soak

@@ -96,11 +96,11 @@ def test_draws_are_each_stages_own_stream():
 
 
 @pytest.mark.parametrize("line, text, message", [
-    (4, 'accel_density = { uniform = [-1.0e-3, 2.0e-3] }', "imu.accel_density = uniform(-0.001, 0.002) reaches -0.001: imu.accel_density must be >= 0"),
+    (4, 'accel_density = { uniform = [-1.0e-3, 2.0e-3] }', "imu.accel_density = uniform(-0.001, 0.002) reaches -0.001: imu.accel_density must be in [0, 1e+06]"),
     (4, 'gyro_walk = { loguniform = [0.0, 1.0e-5] }', "loguniform must be [lo, hi] with 0 < lo <= hi"),
     (4, 'gyro_density = { uniform = [2.0e-3, 1.0e-3] }', "uniform must be [lo, hi] with lo <= hi"),
     (4, 'accel_walk = { choice = [] }', "choice must be a non-empty array"),
-    (4, 'accel_bias = { choice = [0.0, -0.1] }', "reaches -0.1: imu.accel_bias must be >= 0"),
+    (4, 'accel_bias = { choice = [0.0, -0.1] }', "reaches -0.1: imu.accel_bias must be in [0, 1e+06]"),
     (4, 'rate = { uniform = [0.0, 1000.0] }', "imu.rate must be > 0"),
     (4, 'gyro_walk = { uniform = "1e-6" }', "uniform must be [lo, hi]"),
     (4, 'gyro_walk = { uniform = [1.0e-6, "a"] }', "uniform must be [lo, hi] with lo <= hi of finite numbers"),
