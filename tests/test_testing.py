@@ -40,10 +40,14 @@ def test_every_builtin_controller_keeps_every_contract(name):
 
 
 def test_every_builtin_stage_is_listed():
+    from importlib import metadata
+
     from quadctl.stages import STAGES
 
+    # an installed package's stages (pip install examples/motor-lag) are the registry's too, not built-ins
+    installed = {ep.name for ep in metadata.entry_points(group=STAGES.group)}
     # the onboard sensors and the estimators that fuse them are checked together in tests/test_estimation.py
-    assert set(BUILTIN_STAGES) | {"rotor-thrust", "imu", "mocap", "ekf", "complementary"} == set(STAGES.names())
+    assert set(BUILTIN_STAGES) | {"rotor-thrust", "imu", "mocap", "ekf", "complementary"} == set(STAGES.names()) - installed
 
 
 @pytest.mark.parametrize("name", sorted(BUILTIN_STAGES))
