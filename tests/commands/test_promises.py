@@ -338,11 +338,12 @@ def test_signals_early_in_a_command_are_one_line_not_a_traceback(sig):
 
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
 def test_signals_end_a_long_compiled_fly_at_once(tmp_path, sig):
-    """One flight in compiled code: the signal's default action ends it (nothing finished to keep), and
-    no output file is left half written."""
+    """One flight in compiled code: the signal's default action ends it (nothing finished to keep), and no
+    output file is left half written. 20,000 s of flight: its record passes 600 MB about a quarter of the
+    way through, so the signal finds it flying even on a loaded machine."""
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     out = tmp_path / "flight.npz"
-    proc = subprocess.Popen([sys.executable, "-m", "quadctl", "fly", "--duration", "5000", "--save", str(out)], env=env,
+    proc = subprocess.Popen([sys.executable, "-m", "quadctl", "fly", "--duration", "20000", "--save", str(out)], env=env,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)  # fmt: skip
     began = time.monotonic()
     while _rss(proc.pid) < 600 * 2**20 and time.monotonic() - began < 60:  # the flight's arrays: it is flying
