@@ -132,6 +132,7 @@ class Flight:
         pose = (0.0,) * 6 if start == "origin" else (r0.x, r0.y, r0.z, 0.0, 0.0, r0.psi)
         pose = tuple(a + b for a, b in zip(pose, start_offset))
         sim.reset(position=pose[:3], euler=pose[3:])
+        self._pose = pose
         prepared: dict[str, list] = {kind: [] for kind in KINDS}
         for stage in pipeline:
             group = prepared[stage.kind]
@@ -151,6 +152,22 @@ class Flight:
         self.draws, self.sensor_parameters = draws, sensed_with
         self.t_control, self.references, self.disturbances, self.steps, self.memory_bytes = t_ctrl, ref_array, dist, n, need
         self._flown = False
+        self._stepping: Any = None  # the PipelineStepper of a flight flown one command at a time (begin)
+        self._pipeline, self._k, self._failure = pipeline, 0, None
+
+    def _prepare_stages(self) -> None:
+        """Prepare every stage afresh for a new start (:meth:`begin` again): the same calls, in the same
+        order and from the same seed, as construction made; the world's disturbances are kept, since
+        they depend on nothing a start changes."""
+        timing, prepared = self.timing, {kind: [] for kind in KINDS}
+        for stage in self._pipeline:
+            group = prepared[stage.kind]
+            context = FlightContext(self.steps, timing.control_dt, timing.physics_dt, self.spec.seed, self.vehicle, self.nominal, self.plant, len(group))
+            with declared_at(stage):
+                prepared_now = stage.prepare(context) if stage.kind != "environment" or stage.in_step else (None, None)
+                group.append((stage, *prepared_now))
+        self.prepared, self.sensors, self.actuators = prepared, prepared["sensor"], prepared["actuator"]
+        self.events = [entry for entry in prepared["environment"] if entry[0].in_step]
 
     def explain(self) -> Explanation:
         """Which part of the flight runs compiled and which in Python, and why; the loop's source."""
@@ -159,49 +176,147 @@ class Flight:
 
     def run(self) -> FlightResult:
         """Fly to the end (once) and return the :class:`FlightResult`."""
-        if self._flown:
+        if self._flown or self._stepping is not None:
             raise ConfigError("a Flight runs once: build another from its spec (Flight(flight.spec))")
         self._flown = True
-        spec, scen, timing, ctrl, sim = self.spec, self.scenario, self.timing, self.controller, self.plant
-        sensors, actuators, events, prepared, kept = self.sensors, self.actuators, self.events, self.prepared, self.kept
-        ref_array, dist, n, t_ctrl, need = self.references, self.disturbances, self.steps, self.t_control, self.memory_bytes
-        substeps, control_dt, physics_dt, record_every, limits = timing.substeps, timing.control_dt, timing.physics_dt, spec.record_every, spec.limits
-        vehicle, nominal, flown_gains, plant, sensor_noise, faults = self.vehicle, self.nominal, self.flown_gains, spec.plant, spec.sensor_noise, spec.faults
+        spec, scen, timing, ctrl = self.spec, self.scenario, self.timing, self.controller
+        sensors, kept, n = self.sensors, self.kept, self.steps
+        control_dt, record_every, limits = timing.control_dt, spec.record_every, spec.limits
         tap = None
         if record_every > 1:  # the record keeps fewer steps than the metrics are of: the loop accumulates them from every step
             from quadctl.flight.tap import metrics_tap
 
             tap = metrics_tap(tuple(ctrl.signal_spec[i] for i in kept), MEASURED_AT + (12 if sensors else 0), control_dt, scen.steady_windows())
         began, cpu_began = wallclock.perf_counter(), wallclock.process_time()
-        out = run_pipeline(plant=sim, controller=ctrl, sensors=sensors, actuators=actuators, events=events, refs=ref_array, dist=dist, steps=n,
-                           substeps=substeps, control_dt=control_dt, max_position_error=limits.max_position_error, max_tilt=limits.max_tilt,
-                           python=spec.python_loop, every=record_every, kept_signals=kept, metrics_tap=tap)  # fmt: skip
-        record, m, every = out.record[: out.rows], out.samples, record_every
-        signals_at = MEASURED_AT + (12 if sensors else 0)
+        out = run_pipeline(plant=self.plant, controller=ctrl, sensors=sensors, actuators=self.actuators, events=self.events, refs=self.references,
+                           dist=self.disturbances, steps=n, substeps=timing.substeps, control_dt=control_dt, max_position_error=limits.max_position_error,
+                           max_tilt=limits.max_tilt, python=spec.python_loop, every=record_every, kept_signals=kept, metrics_tap=tap)  # fmt: skip
         wall = wallclock.perf_counter() - began - out.compile_s  # the loop and its result buffers, without compiling
+        loop = {"compiled": out.compiled, "whole_flight": out.whole_flight, "python_parts": out.python_parts}
+        extra = {} if tap is None else {"accumulated_metrics": _accumulated(out.metrics_acc, tap)}
+        return self._result(out.record[: out.rows], out.samples, out.failure, every=record_every, controller=ctrl.name or type(ctrl).__name__,
+                            gains=self.flown_gains, signal_spec=tuple(ctrl.signal_spec[i] for i in kept), loop=loop, wall=wall, compile_s=out.compile_s,
+                            cpu=wallclock.process_time() - cpu_began, extra=extra)  # fmt: skip
+
+    # --- one command at a time ----------------------------------------------------------------------
+    def begin(self) -> np.ndarray:
+        """Start the flight flown one command at a time, or start it again: the plant back at its start
+        pose and the stages prepared afresh (the same draws from the same seed), as at construction.
+        Returns the measurement of control step 0, what the controller's slot reads (the sensed state,
+        or the true state without sensor stages; a view, valid until the next step).
+
+        The steps are the flight loop's own statements, split at the controller's slot
+        (:func:`quadctl.flight.step.stepping_source`), so the commands a controller would give fly the
+        numbers :meth:`run` flies with it. The spec's controller is not flown: the caller's commands are."""
+        from quadctl.flight.loop import PipelineStepper, bind_pipeline
+
+        if self._flown:
+            raise ConfigError("this Flight has run to the end: build another from its spec (Flight(flight.spec)) to fly it one command at a time")
+        if self._stepping is not None:  # again: the start of construction once more
+            self.plant.reset(position=self._pose[:3], euler=self._pose[3:])
+            self._prepare_stages()
+        limits, timing = self.spec.limits, self.timing
+        bound = bind_pipeline(plant=self.plant, controller=None, sensors=self.sensors, actuators=self.actuators, events=self.events, refs=self.references,
+                              dist=self.disturbances, steps=self.steps, substeps=timing.substeps, control_dt=timing.control_dt,
+                              max_position_error=limits.max_position_error, max_tilt=limits.max_tilt, python=self.spec.python_loop)  # fmt: skip
+        self._stepping = PipelineStepper(bound, self.plant, timing.substeps)
+        self._k, self._failure, self._step_began = 0, None, wallclock.perf_counter()
+        self._end(self._stepping.observe(0))
+        return self._measured(0)
+
+    def step(self, command: Any) -> np.ndarray | None:
+        """Fly control step k with ``command`` (U1..U4) in the controller's slot: the actuator stages,
+        the clamp to the vehicle's limits (eq. (76)), the plant and the step's physics steps, then the
+        observation of step k + 1. Returns its measurement (a view, valid until the next step), or None
+        when the flight has ended there: at the scenario's end, or a failure (:attr:`failure`)."""
+        stepper = self._stepping
+        if stepper is None or self._k >= self.steps or self._failure is not None:
+            raise ConfigError("step() needs a flight under way: call begin() first (and again after the flight has ended)")
+        k = self._k
+        row = stepper.bound.record[k]
+        row[COMMAND_AT : COMMAND_AT + 4] = command  # the controller's command columns: numpy checks the shape
+        if self._end(stepper.act(k)):
+            return None
+        self._k = k = k + 1
+        if k >= self.steps:
+            return None
+        if self._end(stepper.observe(k)):
+            return None
+        return self._measured(k)
+
+    @property
+    def step_index(self) -> int:
+        """k: the control step the next command flies (control steps flown so far)."""
+        return self._k
+
+    @property
+    def done(self) -> bool:
+        """The flight flown one command at a time has ended: at the scenario's end or by a failure."""
+        return self._stepping is not None and (self._failure is not None or self._k >= self.steps)
+
+    @property
+    def failure(self) -> dict[str, Any] | None:
+        """Why the flight flown one command at a time ended early (a :class:`FlightResult`'s failure), or None."""
+        return self._failure
+
+    def result(self, controller: str = "policy") -> FlightResult:
+        """The :class:`FlightResult` of the control steps flown one command at a time so far, named
+        ``controller`` (what gave the commands); a failure keeps the steps before it, as a flight's does."""
+        stepper = self._stepping
+        if stepper is None:
+            raise ConfigError("result() is of a flight flown one command at a time: call begin() and step() first (run() returns its own result)")
+        m = self._k
+        loop = {"compiled": stepper.compiled, "whole_flight": False, "python_parts": stepper.why, "stepped": True}
+        return self._result(stepper.bound.record[:m], m, self._failure, every=1, controller=controller, gains=None, signal_spec=(), loop=loop,
+                            wall=wallclock.perf_counter() - self._step_began, compile_s=0.0, cpu=0.0, extra={})  # fmt: skip
+
+    def _measured(self, k: int) -> np.ndarray:
+        row = self._stepping.bound.record[k]
+        at = MEASURED_AT if self.sensors else STATE_AT
+        return row[at : at + 12]
+
+    def _end(self, code: int) -> bool:
+        """Record the failure of a stepping half's nonzero ``code``; True if it failed."""
+        if not code:
+            return False
+        from quadctl.flight.loop import failure_at
+        from quadctl.flight.record import failure_dict
+
+        limits = self.spec.limits
+        error = failure_at(code, self._k, self._stepping.bound, self.plant, self.timing.control_dt, limits.max_position_error, limits.max_tilt)
+        self._failure = failure_dict(error)
+        return True
+
+    def _result(self, record: np.ndarray, m: int, failure: dict[str, Any] | None, *, every: int, controller: str, gains: Any, signal_spec: tuple,
+                loop: dict[str, Any], wall: float, compile_s: float, cpu: float, extra: dict[str, Any]) -> FlightResult:  # fmt: skip
+        """The :class:`FlightResult` of ``m`` control steps flown into ``record`` (kept rows)."""
+        spec, scen, timing, sensors, prepared = self.spec, self.scenario, self.timing, self.sensors, self.prepared
+        substeps, kept = timing.substeps, self.kept
+        ref_array, dist, t_ctrl, signal_count = self.references, self.disturbances, self.t_control, len(signal_spec)
+        signals_at = MEASURED_AT + (12 if sensors else 0)
         estimation: dict[str, Any] = {}  # an estimator stage's own account of the flight (quadctl.estimation)
         for st, mem, par in sensors:
             if callable(getattr(st, "report", None)):
                 estimation.update({"estimator": st.describe(), **st.report(mem, par, m, record[:, STATE_AT : STATE_AT + 12], every)})
-        cpu = wallclock.process_time() - cpu_began  # in this process's CPU time (blind to other processes' load)
-
+        sensor_noise, faults, vehicle, nominal = spec.sensor_noise, spec.faults, self.vehicle, self.nominal
+        all_signals = self.controller.signal_spec if signal_count else ()
         # The result's arrays are views of the record and of the flight's inputs: one copy of each number.
         return FlightResult(
-            controller=ctrl.name or type(ctrl).__name__,
+            controller=controller,
             scenario=scen.name,
-            plant=plant,
-            dt=control_dt * every,
+            plant=spec.plant,
+            dt=timing.control_dt * every,
             time=t_ctrl[:m:every],
             references=ref_array[:m:every],
             disturbances=dist[: m * substeps : substeps * every, :6],
             states=record[:, STATE_AT : STATE_AT + 12],
             commands=record[:, COMMAND_AT : COMMAND_AT + 4],
             applied=record[:, APPLIED_AT : APPLIED_AT + 4],
-            signals=record[:, signals_at:],
+            signals=record[:, signals_at : signals_at + signal_count],
             measured=record[:, MEASURED_AT : MEASURED_AT + 12] if sensors else None,
-            signal_spec=tuple(ctrl.signal_spec[i] for i in kept),
-            status="ok" if out.failure is None else "diverged",
-            failure=out.failure,
+            signal_spec=signal_spec,
+            status="ok" if failure is None else "diverged",
+            failure=failure,
             info={
                 "seed": spec.seed,
                 "start": spec.start,
@@ -216,25 +331,25 @@ class Flight:
                 **({"draws": dict(self.draws)} if self.draws else {}),
                 **({"sensors": dict(self.sensor_parameters)} if self.sensor_parameters else {}),
                 **({"estimation": estimation} if estimation else {}),
-                "gains": gains_dict(flown_gains),
-                "law": flown_law(ctrl.name or type(ctrl).__name__, flown_gains),
-                "loop": {"compiled": out.compiled, "whole_flight": out.whole_flight, "python_parts": out.python_parts},
-                "physics_dt": physics_dt,
-                "control_dt": control_dt,
+                "gains": gains_dict(gains),
+                "law": flown_law(controller, gains),
+                "loop": loop,
+                "physics_dt": timing.physics_dt,
+                "control_dt": timing.control_dt,
                 "record_every": every,
-                **({} if tap is None else {"accumulated_metrics": _accumulated(out.metrics_acc, tap)}),
+                **extra,
                 **(
-                    {"signals_not_kept": [[s.name, s.role] for i, s in enumerate(ctrl.signal_spec) if i not in set(kept.tolist())]}
-                    if len(kept) < len(ctrl.signal_spec)
+                    {"signals_not_kept": [[s.name, s.role] for i, s in enumerate(all_signals) if i not in set(kept.tolist())]}
+                    if signal_count and len(kept) < len(all_signals)
                     else {}
                 ),  # fmt: skip
-                "memory_bytes": need,
+                "memory_bytes": self.memory_bytes,
                 "vehicle": _plain(dataclasses.asdict(vehicle)),
                 "nominal": _plain(dataclasses.asdict(nominal)),
                 "steady_windows": [list(w) for w in scen.steady_windows()],
                 "duration": scen.duration,
                 "wall_s": wall,
-                "compile_s": out.compile_s,
+                "compile_s": compile_s,
                 "cpu_s": cpu,
                 "spec": _spec_record(spec),
                 "versions": {"quadctl": quadctl.__version__, "mujoco": mujoco.__version__, "numpy": np.__version__},

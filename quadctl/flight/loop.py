@@ -23,7 +23,19 @@ import numpy as np
 from quadctl.controllers.base import CompiledController, Controller
 from quadctl.errors import ConfigError, SimulationError
 from quadctl.flight.record import LIMITS, MEASURED_AT, failure_dict, failure_of, record_rows, record_width
-from quadctl.flight.step import PHYSICS_FAILED, STOPPED, StepParts, StepShape, compiled_step, loop_source, python_loop, python_step, step_source
+from quadctl.flight.step import (
+    PHYSICS_FAILED,
+    STOPPED,
+    StepParts,
+    StepShape,
+    compiled_step,
+    compiled_stepping,
+    loop_source,
+    python_loop,
+    python_step,
+    python_stepping,
+    step_source,
+)
 from quadctl.layout import pack
 from quadctl.plant.base import Plant, point_torque
 from quadctl.stages.base import Stage
@@ -156,10 +168,27 @@ def _sampler_parts(sensors: Sequence[tuple[Stage, Any, Any]], why: list[str]) ->
     return tuple(indices), tuple(fns)
 
 
-def run_pipeline(
+@dataclass
+class BoundPipeline:
+    """A flight's parts bound to the step's names (:class:`StepParts`) with the arrays the step reads
+    and writes: what :func:`run_pipeline` flies to the end and :class:`PipelineStepper` one command at
+    a time. ``why``: the reasons the step runs in Python (empty: compiled)."""
+
+    parts: StepParts
+    args: tuple  # the step's arguments after (k, row): refs, dist, limits, plant arrays, controller arrays, scratch, stage arrays
+    record: np.ndarray
+    scratch: np.ndarray
+    physics_arg: Any
+    why: list[str]
+    errors: list[SimulationError]  # raised by a Python physics step
+    physics_py: Any  # the plant's step() as the loop's physics
+    acc: np.ndarray | None = None
+
+
+def bind_pipeline(
     *,
     plant: Plant,
-    controller: Controller,
+    controller: Controller | None,
     sensors: Sequence[tuple[Stage, Any, Any]],
     actuators: Sequence[tuple[Stage, Any, Any]],
     events: Sequence[tuple[Stage, Any, Any]] = (),
@@ -174,17 +203,18 @@ def run_pipeline(
     every: int = 1,
     kept_signals: np.ndarray | None = None,
     metrics_tap: np.ndarray | None = None,
-) -> LoopOutcome:
-    """Fly ``steps`` control steps; ``sensors`` and ``actuators``: (stage, mem, par), prepared for this
-    flight. ``python``: run the step as Python even where every part is compiled (same numbers, slower;
-    for checking a kernel against its Python path). The record keeps control steps 0, ``every``,
-    2 ``every``, ... and of the controller's signals those at ``kept_signals`` (default: all).
-    ``metrics_tap`` (:func:`quadctl.flight.tap.metrics_tap`): the loop also accumulates the metrics from
-    every control step into the outcome's ``metrics_acc``."""
+) -> BoundPipeline:
+    """The parts of a flight bound for its loop (:func:`run_pipeline` has the arguments). ``controller``
+    None: the controller's slot is left to the caller, who writes each command into the row
+    (:class:`PipelineStepper`); the record then keeps no signals."""
     why: list[str] = ["asked for the Python loop"] if python else []
-    kept = np.arange(len(controller.signal_spec), dtype=np.int64) if kept_signals is None else np.asarray(kept_signals, dtype=np.int64)
+    signal_spec = controller.signal_spec if controller is not None else ()
+    kept = np.arange(len(signal_spec), dtype=np.int64) if kept_signals is None else np.asarray(kept_signals, dtype=np.int64)
     (measure, actuate, disturb, applied), arrays, physics, physics_arg = _plant_part(plant, why)
-    ctrl_fn, signals_fn, cm, cp, signal_start, ctrl_compiled = _controller_part(controller, refs, kept, why)
+    if controller is not None:
+        ctrl_fn, signals_fn, cm, cp, signal_start, ctrl_compiled = _controller_part(controller, refs, kept, why)
+    else:
+        ctrl_fn, signals_fn, cm, cp, signal_start, ctrl_compiled = None, None, np.zeros(1), np.zeros(1), 0, True
     sensor_fns = tuple(_stage_part(s, why) for s, _, _ in sensors)
     actuator_fns = tuple(_stage_part(a, why) for a, _, _ in actuators)
     event_fns = tuple(_stage_part(e, why) for e, _, _ in events)
@@ -210,7 +240,7 @@ def run_pipeline(
         acc = new_accumulator()
         args += (acc, np.ascontiguousarray(metrics_tap, dtype=np.float64))
 
-    errors: list[SimulationError] = []  # raised by a Python physics step
+    errors: list[SimulationError] = []
 
     def physics_py(pa: Any, arg: Any) -> int:
         try:
@@ -220,33 +250,86 @@ def run_pipeline(
             return 1
         return 0
 
+    return BoundPipeline(parts, args, record, scratch, physics_arg, why, errors, physics_py, acc)
+
+
+def run_pipeline(*, plant: Plant, controller: Controller, steps: int, substeps: int, control_dt: float, max_position_error: float, max_tilt: float,
+                 every: int = 1, **parts: Any) -> LoopOutcome:  # fmt: skip
+    """Fly ``steps`` control steps; ``sensors`` and ``actuators``: (stage, mem, par), prepared for this
+    flight. ``python``: run the step as Python even where every part is compiled (same numbers, slower;
+    for checking a kernel against its Python path). The record keeps control steps 0, ``every``,
+    2 ``every``, ... and of the controller's signals those at ``kept_signals`` (default: all).
+    ``metrics_tap`` (:func:`quadctl.flight.tap.metrics_tap`): the loop also accumulates the metrics from
+    every control step into the outcome's ``metrics_acc``."""
+    bound = bind_pipeline(plant=plant, controller=controller, steps=steps, substeps=substeps, control_dt=control_dt,
+                          max_position_error=max_position_error, max_tilt=max_tilt, every=every, **parts)  # fmt: skip
+    parts_, args, record, scratch, physics_arg, why = bound.parts, bound.args, bound.record, bound.scratch, bound.physics_arg, bound.why
     compile_s, python_parts = 0.0, list(why)
     if why:
-        loop = python_loop(dataclasses.replace(parts, physics=physics_py), python_step(parts))
+        loop = python_loop(dataclasses.replace(parts_, physics=bound.physics_py), python_step(parts_))
     else:
-        step, compiled_loop, new = compiled_step(parts)
+        step, compiled_loop, new = compiled_step(parts_)
         if new:  # not in numba's disk cache yet: say so before the wait, once
             LOG.info("compiling the flight's step for this combination of parts once (numba, ~2-20 s; cached on disk afterwards)")
         if compiled_loop is None:
             python_parts.append(f"physics: {type(plant).__name__} declares no physics kernel (its step() runs in Python)")
             compile_s += _compile_now(step, (0, scratch, *args))
-            loop = python_loop(dataclasses.replace(parts, physics=physics_py), step)
+            loop = python_loop(dataclasses.replace(parts_, physics=bound.physics_py), step)
         else:  # the loop's machine code holds the step's: the step itself is never called from Python
             loop = compiled_loop
             compile_s += _compile_now(loop, (steps, substeps, every, physics_arg, _NEVER, record, scratch, *args))
     began = wallclock.perf_counter()
     samples, code = loop(steps, substeps, every, physics_arg, getattr(_STOP, "flag", _NEVER), record, scratch, *args)
     loop_s = wallclock.perf_counter() - began
-    failure = None
     if code == STOPPED:
         raise FlightStopped(f"the flight was stopped at control step {samples} of {steps}")
-    if code >= PHYSICS_FAILED:
-        failure = errors[-1] if errors else plant.physics_error(code - PHYSICS_FAILED)
-    elif code:
-        failure = failure_of(code, samples * control_dt, plant.time(), max_position_error, max_tilt)
+    failure = failure_at(code, samples, bound, plant, control_dt, max_position_error, max_tilt)
     return LoopOutcome(
-        record, samples, None if failure is None else failure_dict(failure), not why, python_parts, compile_s, loop_s, not python_parts, every, acc
+        record, samples, None if failure is None else failure_dict(failure), not why, python_parts, compile_s, loop_s, not python_parts, every, bound.acc
     )
+
+
+def failure_at(
+    code: int, step: int, bound: BoundPipeline, plant: Plant, control_dt: float, max_position_error: float, max_tilt: float
+) -> SimulationError | None:
+    """The flight's error for a step's ``code`` at control step ``step`` (None for 0): a physics
+    step's (the plant's own words), or a check's (:func:`failure_of`)."""
+    if code >= PHYSICS_FAILED:
+        return bound.errors[-1] if bound.errors else plant.physics_error(code - PHYSICS_FAILED)
+    if code:
+        return failure_of(code, step * control_dt, plant.time(), max_position_error, max_tilt)
+    return None
+
+
+class PipelineStepper:
+    """A bound flight flown one command at a time, in the two halves of the control step that the
+    controller's slot divides (:func:`quadctl.flight.step.stepping_source`): :meth:`observe` reads and
+    checks the state of step k and runs the sensor stages into the record's row k; the caller writes
+    the command into the row's command columns; :meth:`act` runs the rest of the control step and its
+    physics steps. Compiled where every part is (then both halves are numba functions), else Python."""
+
+    def __init__(self, bound: BoundPipeline, plant: Plant, substeps: int) -> None:
+        self.bound, self.substeps = bound, substeps
+        parts = bound.parts
+        self.compiled = not bound.why
+        self.why = list(bound.why)
+        if self.compiled:
+            self._observe, self._act, new = compiled_stepping(parts)
+            if new:
+                LOG.info("compiling the flight's stepping for this combination of parts once (numba, ~2-20 s; cached on disk afterwards)")
+            row = bound.record[0]
+            _compile_now(self._observe, (0, row, *bound.args))
+            _compile_now(self._act, (substeps, bound.physics_arg, 0, row, *bound.args))
+        else:
+            self._observe, self._act = python_stepping(dataclasses.replace(parts, physics=bound.physics_py))
+
+    def observe(self, k: int) -> int:
+        """The observation half of control step ``k`` into row k: 0, or the check's failing code."""
+        return self._observe(k, self.bound.record[k], *self.bound.args)
+
+    def act(self, k: int) -> int:
+        """The action half of control step ``k`` on the command in row k: 0, or the failing code."""
+        return self._act(self.substeps, self.bound.physics_arg, k, self.bound.record[k], *self.bound.args)
 
 
 _READY: set[tuple[int, tuple[bytes, ...]]] = set()  # (dispatcher, argument fingerprints) compiled or loaded in this process
@@ -315,4 +398,15 @@ def explain_parts(*, plant: Plant, controller: Controller, sensors: Sequence[tup
     return Explanation(tuple(rows), compiled, whole, source)
 
 
-__all__ = ["run_pipeline", "explain_parts", "Explanation", "LoopOutcome", "FlightStopped", "stopping"]
+__all__ = [
+    "run_pipeline",
+    "bind_pipeline",
+    "BoundPipeline",
+    "PipelineStepper",
+    "failure_at",
+    "explain_parts",
+    "Explanation",
+    "LoopOutcome",
+    "FlightStopped",
+    "stopping",
+]

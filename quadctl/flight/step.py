@@ -78,9 +78,14 @@ def _step_lines(shape: StepShape, indent: str, fail: str) -> list[str]:
     """The statements of one control step (module doc) on ``row``, each indented by ``indent``; a
     failing check runs ``fail`` with its code (``"return {}"`` in the step function; the compiled loop
     holds the same statements in its own body, where a failure ends the flight at step k)."""
+    return [indent + line for line in (*_observe_lines(shape, fail), *_control_lines(shape), *_act_lines(shape, fail))]
+
+
+def _observe_lines(shape: StepShape, fail: str) -> list[str]:
+    """The step up to the controller's input: the true state read into the row, checked against the
+    divergence limits, copied to the measurement and run through the sensor stages (``x``, or ``s``
+    without sensors, is what the controller's slot reads)."""
     L = LIMITS
-    measured = "x" if shape.sensors else "s"
-    command = "ua" if shape.actuators else "u"
     lines = [
         f"t = k * limits[{L.control_dt}]",
         f"s = row[{STATE_AT}:{STATE_AT + 12}]",
@@ -94,7 +99,14 @@ def _step_lines(shape: StepShape, indent: str, fail: str) -> list[str]:
         lines += ["for i in range(12):", "    x[i] = s[i]"]
         lines += [f"sensor{i}(sm{i}, sp{i}, k, t, x)" for i in range(shape.sensors)]
         lines += [f"at = int(limits[{L.measured_at}])", "for i in range(12):", "    row[at + i] = x[i]"]
-    lines.append(f"u = row[{COMMAND_AT}:{COMMAND_AT + 4}]")
+    return lines
+
+
+def _control_lines(shape: StepShape) -> list[str]:
+    """The controller's slot: the measurement in, the command ``u`` (the row's) and the kept signals out."""
+    L = LIMITS
+    measured = "x" if shape.sensors else "s"
+    lines = [f"u = row[{COMMAND_AT}:{COMMAND_AT + 4}]"]
     if shape.compiled_controller:
         lines += [
             f"controller(cm, cp, {measured}, r, u)",
@@ -104,6 +116,15 @@ def _step_lines(shape: StepShape, indent: str, fail: str) -> list[str]:
         ]
     else:
         lines += [f"controller(k, t, {measured}, u)", f"signals(row[int(limits[{L.signals_at}]):])"]
+    return lines
+
+
+def _act_lines(shape: StepShape, fail: str) -> list[str]:
+    """The step after the controller's slot: the actuator stages on a copy of the command ``u``, the
+    clamp to the vehicle's limits (eq. (76)), the command and the first disturbance row to the plant."""
+    L = LIMITS
+    command = "ua" if shape.actuators else "u"
+    lines: list[str] = []
     if shape.actuators:
         lines += ["for i in range(4):", "    ua[i] = u[i]"]
         lines += [f"actuator{i}(am{i}, ap{i}, k, t, ua)" for i in range(shape.actuators)]
@@ -114,7 +135,60 @@ def _step_lines(shape: StepShape, indent: str, fail: str) -> list[str]:
         "actuate(pa, uc)",
         *_disturb_lines(shape, f"dist[k * int(limits[{L.substeps}])]", ""),
     ]
+    return lines
+
+
+def _physics_lines(shape: StepShape, indent: str, fail: str) -> list[str]:
+    """The control step's physics steps: the first, then each held one with its own disturbance row,
+    each followed by the sampling sensor stages; then the command they applied into the row. A
+    failing physics step runs ``fail`` with the flight's code for it."""
+    failed = fail.format(f"{PHYSICS_FAILED} + code")
+    lines = [
+        "code = physics(pa, physics_arg)",
+        "if code != 0:",
+        f"    {failed}",
+        *_sample_lines(shape, "k * substeps", ""),
+        "for j in range(k * substeps + 1, (k + 1) * substeps):  # empty unless control_dt > physics_dt",
+        *([f"    s = row[{STATE_AT}:{STATE_AT + 12}]", f"    t = k * limits[{LIMITS.control_dt}]"] if shape.events else []),
+        *_disturb_lines(shape, "dist[j]", "    "),
+        "    code = physics(pa, physics_arg)",
+        "    if code != 0:",
+        f"        {failed}",
+        *_sample_lines(shape, "j", "    "),
+        f"applied(pa, row[{APPLIED_AT}:{APPLIED_AT + 4}])  # what the physics step(s) applied",
+    ]
     return [indent + line for line in lines]
+
+
+def stepping_source(shape: StepShape, *, decorate: str = "") -> str:
+    """The source of a flight flown one command at a time (:meth:`quadctl.runner.Flight.step`), in
+    the two halves of the control step the controller's slot divides: ``observe_step`` (the true state
+    read and checked, the sensor stages: 0 or the failing code) and ``act_step`` (the command the
+    caller wrote into ``row``'s command columns through the actuator stages, the clamp, the plant and
+    the control step's physics steps: 0 or the failing code). The statements are the flight loop's
+    own (:func:`loop_source`), so a command sequence flown this way flies the loop's numbers."""
+    pa = [f"pa{i}" for i in range(shape.plant_arrays)]
+    args = _step_args(shape)
+    packed = f"    pa = ({', '.join(pa)}{',' if len(pa) == 1 else ''})"
+    lines = [
+        *([decorate] if decorate else []),
+        f"def observe_step({', '.join(args)}):",
+        packed,
+        *["    " + line for line in _observe_lines(shape, "return {}")],
+        "    return 0",
+        "",
+        "",
+        *([decorate] if decorate else []),
+        f"def act_step(substeps, physics_arg, {', '.join(args)}):",
+        packed,
+        f"    t = k * limits[{LIMITS.control_dt}]",
+        f"    s = row[{STATE_AT}:{STATE_AT + 12}]",
+        f"    u = row[{COMMAND_AT}:{COMMAND_AT + 4}]",
+        *["    " + line for line in _act_lines(shape, "return {}")],
+        *_physics_lines(shape, "    ", "return {}"),
+        "    return 0",
+    ]
+    return "\n".join(lines) + "\n"
 
 
 #: The code a flight loop adds to a physics kernel's nonzero code.
@@ -172,18 +246,7 @@ def loop_source(shape: StepShape, *, decorate: str = "", inline_step: bool = Fal
             if inline_step
             else [f"        code = control_step({', '.join(step_args)})", "        if code != 0:", "            return k, code"]
         ),
-        "        code = physics(pa, physics_arg)",
-        "        if code != 0:",
-        f"            return k, {PHYSICS_FAILED} + code",
-        *_sample_lines(shape, "k * substeps", "        "),
-        "        for j in range(k * substeps + 1, (k + 1) * substeps):  # empty unless control_dt > physics_dt",
-        *([f"            s = row[{STATE_AT}:{STATE_AT + 12}]", f"            t = k * limits[{LIMITS.control_dt}]"] if shape.events else []),
-        *_disturb_lines(shape, "dist[j]", "            "),
-        "            code = physics(pa, physics_arg)",
-        "            if code != 0:",
-        f"                return k, {PHYSICS_FAILED} + code",
-        *_sample_lines(shape, "j", "            "),
-        f"        applied(pa, row[{APPLIED_AT}:{APPLIED_AT + 4}])  # what the physics step(s) applied",
+        *_physics_lines(shape, "        ", "return k, {}"),
         *(["        accumulate_metrics(k, row, refs, acc, tap)  # every step's share of the metrics, kept or not"] if shape.metrics else []),
         "    return n, 0",
     ]
@@ -210,7 +273,8 @@ class StepParts:
 
     def namespace(self) -> dict[str, Any]:
         ns: dict[str, Any] = {name: getattr(self, name) for name in (*_PLANT_PARTS, "physics")}
-        ns["controller"] = self.controller
+        if self.controller is not None:  # None: the slot is the caller's, who writes the command (stepping_source)
+            ns["controller"] = self.controller
         if self.signals is not None:
             ns["signals"] = self.signals
         ns.update({f"sensor{i}": f for i, f in enumerate(self.sensors)})
@@ -294,6 +358,40 @@ def _build_compiled(parts: StepParts) -> tuple[Any, Any | None, bool]:
     return step, njit(ns2["flight_loop"], nogil=True, **({} if counted else _UNCOUNTED)), True
 
 
+def python_stepping(parts: StepParts) -> tuple[Any, Any]:
+    """(observe_step, act_step) of :func:`stepping_source` run as Python, their names bound to ``parts``."""
+    ns = parts.namespace()
+    exec(compile(stepping_source(parts.shape), "<quadctl flight stepping>", "exec"), ns)  # noqa: S102 - our own generated source
+    return ns["observe_step"], ns["act_step"]
+
+
+def compiled_stepping(parts: StepParts) -> tuple[Any, Any, bool]:
+    """(observe_step, act_step, new) of :func:`stepping_source` compiled with numba for this
+    combination of kernels, as :func:`compiled_step` builds the loop: once per process, from the disk
+    cache when every kernel is importable by name. ``parts.physics`` must be a kernel."""
+    key = ("stepping", parts.shape, *(getattr(parts, n) for n in (*_PLANT_PARTS, "physics")), parts.sensors, parts.actuators, parts.events, parts.samplers)
+    with _COMPILING:
+        built = _COMPILED.get(key)
+        if built is not None:
+            return (*built, False)
+        bindings = {k: v for k, v in parts.namespace().items() if v is not None}
+        imports = {name: _import_path(fn) for name, fn in bindings.items()}
+        cached = None
+        if all(path is not None for path in imports.values()):
+            cached = _cached_source(stepping_source(parts.shape, decorate="@njit(cache=True, nogil=True)"), bindings, imports)  # type: ignore[arg-type]
+        if cached is not None:
+            module, new = cached
+            observe, act = module.observe_step, module.act_step
+        else:
+            from numba import njit
+
+            ns = dict(bindings)
+            exec(compile(stepping_source(parts.shape), "<quadctl compiled flight stepping>", "exec"), ns)  # noqa: S102
+            observe, act, new = njit(ns["observe_step"], nogil=True), njit(ns["act_step"], nogil=True), True
+        _COMPILED[key] = (observe, act)
+    return observe, act, new
+
+
 #: numba's flag for a function compiled without reference counting (:func:`loop_source`).
 _UNCOUNTED = {"_nrt": False}
 
@@ -334,20 +432,28 @@ def _import_path(fn: Any) -> tuple[str, str] | None:
 
 
 def _cached_module(shape: StepShape, bindings: dict[str, Any], imports: dict[str, tuple[str, str]], with_loop: bool, counted: bool = True) -> Any:
-    """A module file in the user-wide cache folder holding the step with ``@njit(cache=True)``: numba
-    caches its machine code beside it. The file's name hashes its source and the
-    :func:`~quadctl.njit.content_key` of every kernel it binds, so an edited kernel, or an edited
-    module one of them reaches, gets a new step (numba alone would not notice), and nothing else does."""
+    """A module file in the user-wide cache folder holding the step (and the loop) with
+    ``@njit(cache=True)``: see :func:`_cached_source`."""
+    source = step_source(shape, decorate="@njit(cache=True)")
+    if with_loop:
+        # nogil: threads fly at once (montecarlo); _nrt=False: without numba's reference counting (loop_source)
+        decorate = "@njit(cache=True, nogil=True)" if counted else "@njit(cache=True, nogil=True, _nrt=False)"
+        source += "\n\n" + loop_source(shape, decorate=decorate, inline_step=True)
+    return _cached_source(source, bindings, imports)
+
+
+def _cached_source(body: str, bindings: dict[str, Any], imports: dict[str, tuple[str, str]]) -> Any:
+    """A module file in the user-wide cache folder holding ``body`` (functions decorated with
+    ``@njit(cache=True...)``) after the imports of the kernels it binds: numba caches its machine code
+    beside it. The file's name hashes its source and the :func:`~quadctl.njit.content_key` of every
+    kernel it binds, so an edited kernel, or an edited module one of them reaches, gets a new step
+    (numba alone would not notice), and nothing else does. (module, new) or None without a cache."""
     from quadctl.njit import cache_root, content_key
 
     header = []
     for i, (name, (module, qualname)) in enumerate(sorted(imports.items())):  # type: ignore[misc]
         header += [f"import {module} as _m{i}", f"{name} = _m{i}.{qualname}"]
-    source = "from numba import njit\n" + "\n".join(header) + "\n\n\n" + step_source(shape, decorate="@njit(cache=True)")
-    if with_loop:
-        # nogil: threads fly at once (montecarlo); _nrt=False: without numba's reference counting (loop_source)
-        decorate = "@njit(cache=True, nogil=True)" if counted else "@njit(cache=True, nogil=True, _nrt=False)"
-        source += "\n\n" + loop_source(shape, decorate=decorate, inline_step=True)
+    source = "from numba import njit\n" + "\n".join(header) + "\n\n\n" + body
     digest = hashlib.sha256(source.encode())
     for name in sorted(bindings):
         digest.update(f"{name}\0{content_key(bindings[name])}\n".encode())
@@ -374,4 +480,17 @@ def _cached_module(shape: StepShape, bindings: dict[str, Any], imports: dict[str
     return module, new
 
 
-__all__ = ["StepShape", "StepParts", "step_source", "loop_source", "python_step", "python_loop", "compiled_step", "PHYSICS_FAILED", "STOPPED"]
+__all__ = [
+    "StepShape",
+    "StepParts",
+    "step_source",
+    "loop_source",
+    "stepping_source",
+    "python_step",
+    "python_loop",
+    "python_stepping",
+    "compiled_step",
+    "compiled_stepping",
+    "PHYSICS_FAILED",
+    "STOPPED",
+]
