@@ -21,7 +21,8 @@ from quadctl.errors import ConfigError, require
 from quadctl.flight.jit import start_numba
 from quadctl.spec import DivergenceLimits, FlightSpec, FlightTiming, check_flight_memory, flight_timing, least_flight_bytes
 from quadctl.flight.loop import Explanation, explain_parts, run_pipeline
-from quadctl.flight.record import APPLIED_AT, COMMAND_AT, MEASURED_AT, STATE_AT, flight_bytes
+from quadctl.flight.record import APPLIED_AT, COMMAND_AT, MEASURED_AT, STATE_AT, TILT, flight_bytes
+from quadctl.flight.step import ENDED, PHYSICS_FAILED
 from quadctl.gains import gains_dict
 from quadctl.model import build_model, model_path, perturbed_params
 from quadctl.params import PAPER_VEHICLE, VehicleParams
@@ -35,6 +36,7 @@ from quadctl.stages.sensors import SensorNoise
 from quadctl.state import Reference
 
 _NOMINAL: dict[tuple[str, str, int], VehicleParams] = {}
+_LAST_CHECK = TILT  # the divergence checks' codes are 1..TILT (quadctl.flight.record.divergence_code)
 
 
 def nominal_params(vehicle: str = PAPER_VEHICLE) -> VehicleParams:
@@ -132,7 +134,7 @@ class Flight:
         pose = (0.0,) * 6 if start == "origin" else (r0.x, r0.y, r0.z, 0.0, 0.0, r0.psi)
         pose = tuple(a + b for a, b in zip(pose, start_offset))
         sim.reset(position=pose[:3], euler=pose[3:])
-        self._pose = pose
+        self._pose = self.start_pose = pose  # (x, y, z, phi, theta, psi) the flight starts from
         prepared: dict[str, list] = {kind: [] for kind in KINDS}
         for stage in pipeline:
             group = prepared[stage.kind]
@@ -206,22 +208,23 @@ class Flight:
         or the true state without sensor stages; a view, valid until the next step).
 
         The steps are the flight loop's own statements, split at the controller's slot
-        (:func:`quadctl.flight.step.stepping_source`), so the commands a controller would give fly the
+        (:func:`quadctl.flight.step.steps_source`), so the commands a controller would give fly the
         numbers :meth:`run` flies with it. The spec's controller is not flown: the caller's commands are."""
         from quadctl.flight.loop import PipelineStepper, bind_pipeline
 
         if self._flown:
             raise ConfigError("this Flight has run to the end: build another from its spec (Flight(flight.spec)) to fly it one command at a time")
-        if self._stepping is not None:  # again: the start of construction once more
-            self.plant.reset(position=self._pose[:3], euler=self._pose[3:])
-            self._prepare_stages()
+        # The plant and the stages as construction left them, in its order (a stage may set up the plant),
+        # whatever was done to them since (a viewer resetting the plant's data, an earlier start's steps).
+        self.plant.reset(position=self._pose[:3], euler=self._pose[3:])
+        self._prepare_stages()
         limits, timing = self.spec.limits, self.timing
         bound = bind_pipeline(plant=self.plant, controller=None, sensors=self.sensors, actuators=self.actuators, events=self.events, refs=self.references,
                               dist=self.disturbances, steps=self.steps, substeps=timing.substeps, control_dt=timing.control_dt,
                               max_position_error=limits.max_position_error, max_tilt=limits.max_tilt, python=self.spec.python_loop)  # fmt: skip
-        self._stepping = PipelineStepper(bound, self.plant, timing.substeps)
-        self._k, self._failure, self._step_began = 0, None, wallclock.perf_counter()
-        self._end(self._stepping.observe(0))
+        self._stepping = PipelineStepper(bound, self.plant, timing.substeps, self.steps)
+        self._k, self._failure, self._error, self._failure_code, self._step_began = 0, None, None, 0, wallclock.perf_counter()
+        self._end(self._stepping.start())
         return self._measured(0)
 
     def step(self, command: Any) -> np.ndarray | None:
@@ -230,19 +233,23 @@ class Flight:
         observation of step k + 1. Returns its measurement (a view, valid until the next step), or None
         when the flight has ended there: at the scenario's end, or a failure (:attr:`failure`)."""
         stepper = self._stepping
-        if stepper is None or self._k >= self.steps or self._failure is not None:
-            raise ConfigError("step() needs a flight under way: call begin() first (and again after the flight has ended)")
         k = self._k
-        row = stepper.bound.record[k]
-        row[COMMAND_AT : COMMAND_AT + 4] = command  # the controller's command columns: numpy checks the shape
-        if self._end(stepper.act(k)):
-            return None
-        self._k = k = k + 1
-        if k >= self.steps:
-            return None
-        if self._end(stepper.observe(k)):
-            return None
-        return self._measured(k)
+        if stepper is None or k >= self.steps or self._failure is not None:
+            raise ConfigError("step() needs a flight under way: call begin() first (and again after the flight has ended)")
+        u = np.asarray(command, dtype=np.float64)
+        if u.shape != (4,):
+            raise ConfigError(f"a command is 4 values (U1, U2, U3, U4), got shape {u.shape}")
+        code = self._advance(u)
+        return None if code else self._measured(self._k)
+
+    def _advance(self, u: np.ndarray) -> int:
+        """Fly the step under way with ``u`` (4 float64): 0, ENDED after the last step, or the failing code."""
+        code = self._stepping.advance(u)
+        if code <= _LAST_CHECK:  # step k flown (0, ENDED, or the next step's check failed)
+            self._k += 1
+        if code > 0:
+            self._end(code)
+        return code
 
     @property
     def step_index(self) -> int:
@@ -284,8 +291,18 @@ class Flight:
 
         limits = self.spec.limits
         error = failure_at(code, self._k, self._stepping.bound, self.plant, self.timing.control_dt, limits.max_position_error, limits.max_tilt)
-        self._failure = failure_dict(error)
+        self._failure, self._error, self._failure_code = failure_dict(error), error, code
         return True
+
+    @property
+    def failed_in_physics(self) -> bool:
+        """The flight flown one command at a time ended in a physics step (MuJoCo reset itself), not in a check."""
+        return self._failure is not None and self._failure_code >= PHYSICS_FAILED
+
+    @property
+    def physics_failure(self) -> Any:
+        """The plant's error of a flight that :attr:`failed_in_physics` (a SimulationError), else None."""
+        return self._error if self.failed_in_physics else None
 
     def _result(self, record: np.ndarray, m: int, failure: dict[str, Any] | None, *, every: int, controller: str, gains: Any, signal_spec: tuple,
                 loop: dict[str, Any], wall: float, compile_s: float, cpu: float, extra: dict[str, Any]) -> FlightResult:  # fmt: skip

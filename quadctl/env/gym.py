@@ -25,7 +25,7 @@ import numpy as np
 
 from quadctl.env.physics import QuadrotorPhysics
 from quadctl.env.levels import load
-from quadctl.env.task import TrackingEnvironment, normalized_action, vehicle_physics
+from quadctl.env.task import TrackingEnvironment, normalized_action
 from quadctl.bounds import check_seed
 from quadctl.errors import ConfigError, require
 from quadctl.extras import require_extra
@@ -72,6 +72,7 @@ class TrackEnv(gymnasium.Env):
         self.normalize_actions = bool(normalize_actions)
         self._scenario, self._load_kwargs = scenario, dict(load_kwargs)
         spec, options = env_spec(scenario, seed, load_kwargs)
+        self._spec, self._options = spec, options
         self.dm_env: TrackingEnvironment = load(spec, **options)
         self.vehicle_seed = int(spec.seed)
         task = self.dm_env.task
@@ -131,15 +132,12 @@ class TrackEnv(gymnasium.Env):
         return (u - self._mid) / self._half if self.normalize_actions else u
 
     def _fly_vehicle(self, seed: int) -> None:
-        """The vehicle of ``quadctl fly --seed seed`` (the same task and tables; only the model changes)."""
+        """The flight of ``quadctl fly --seed seed``: its vehicle and every draw its stages make."""
         if seed == self.vehicle_seed:
             return
-        old = self.dm_env
-        o = old.options
-        physics, vehicle, nominal = vehicle_physics(seed=seed, inertia_variation=o["inertia_variation"], mass_variation=o["mass_variation"],
-                                                    physics_dt=o["physics_dt"], wrench=old.physics.wrench, vehicle=o.get("vehicle", "paper"))  # fmt: skip
-        self.dm_env = TrackingEnvironment(physics, old.task, vehicle=vehicle, nominal=nominal, options={**o, "seed": seed},
-                                          legacy_step=old.physics.legacy_step)  # fmt: skip
+        legacy = self.dm_env.physics.legacy_step
+        self.dm_env = load(self._spec.replace(seed=seed), **{**self._options, "legacy_step": legacy})
+        self.task = self.dm_env.task
         self.vehicle_seed = seed
 
     def _info(self) -> dict[str, Any]:

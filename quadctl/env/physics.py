@@ -10,25 +10,30 @@ eq. (2), the 12-value :class:`quadctl.state.State` from the same compiled ``mujo
 inputs U1..U4 the actuators applied in the last step (``actuator_force``, after MuJoCo's ctrlrange,
 eq. (76)).
 
-Disturbances (eq. (6)) are a table of rows (d_p world m/s^2, d_a body rad/s^2), one per physics step,
-attached with :meth:`set_disturbances`. Before each physics step :meth:`step` writes the next row as
-the MuJoCo plant does, with the plant's own functions and the same scale (the flown vehicle's m and J): on the ``wrench="xfrc"`` path (the ``mujoco`` plant, the default) the world force
-m d_p and the world torque R J d_a at the body's attitude of that moment into ``xfrc_applied``
-(``write_body_wrench``), on the ``"generalized"`` path (``mujoco-generalized``) (m d_p, J d_a) into
-the free joint's ``qfrc_applied`` (``write_wrench``). A control step of several physics steps thus
-changes the disturbance at every physics step, as a flight does. Without a table it is zero.
+The environment's physics is a flight's (:meth:`QuadrotorPhysics.of_flight`): the MjData of the
+flight's plant, each :meth:`~QuadrotorPhysics.step` one control step of the flight
+(:meth:`quadctl.runner.Flight.step`) with the command :meth:`~QuadrotorPhysics.hold` gave. A physics
+of its own (:meth:`QuadrotorPhysics.for_vehicle`, for the benchmarks' rows) plays a disturbance table
+of rows (d_p world m/s^2, d_a body rad/s^2), one per physics step, attached with
+:meth:`~QuadrotorPhysics.set_disturbances`, through :func:`mujoco_substeps`, the kernel the vector
+environment steps its vehicles with: before each physics step the next row written as the MuJoCo
+plant writes it, with the plant's own functions and the same scale (the vehicle's m and J): on the
+``wrench="xfrc"`` path the world force m d_p and the world torque R J d_a at the body's attitude of
+that moment into ``xfrc_applied`` (``write_body_wrench``), on the ``"generalized"`` path (m d_p, J d_a)
+into the free joint's ``qfrc_applied`` (``write_wrench``); then ``mj_step`` and the plant's check of
+MuJoCo's reset warnings.
 
-Then ``mj_step`` (the function the plant's physics kernel calls) and the plant's check of MuJoCo's
-reset warnings: MuJoCo answers a NaN or a blow-up by resetting the simulation and carrying on;
-``step`` then stops and records the flight's error in :attr:`failure` instead of raising, so an
-episode can end on it. dm_control's own ``check_invalid_state`` (a ``PhysicsError`` on any new MuJoCo
-warning) is not used: the flight's check is.
+MuJoCo answers a NaN or a blow-up by resetting the simulation and carrying on; ``step`` then stops
+and records the flight's error in :attr:`failure` instead of raising, so an episode can end on it.
+dm_control's own ``check_invalid_state`` (a ``PhysicsError`` on any new MuJoCo warning) is not used:
+the flight's check is.
 """
 
 from __future__ import annotations
 
 import ctypes
 import warnings
+from typing import Any
 
 import mujoco
 import numpy as np
@@ -39,12 +44,16 @@ from numba.extending import intrinsic
 from quadctl.njit import njit
 
 from quadctl.errors import ConfigError, SimulationError, UnknownNameError
+from quadctl.flight.record import NAN_COMMAND
+from quadctl.flight.step import PHYSICS_FAILED
+from quadctl.plant.base import clamp_command, nan_command_error
 from quadctl.frames import body_rates_from_euler_rates, euler_to_quat, quat_to_euler
 from quadctl.model import PAPER_TIMESTEP, build_model
 from quadctl.params import VEHICLE_BODY, VehicleParams, params_from_model
 from quadctl.plant.analytic import Eq6Plant, _eq6_disturb, _eq6_physics
 from quadctl.plant.mujoco_plant import (
     MJ_STEP,
+    MujocoPlant,
     WRENCHES,
     mujoco_measure,
     reset_code,
@@ -84,6 +93,17 @@ def _write_row(table, row, scale, pose, wrench, xfrc):
     else:
         write_wrench_at(d, scale, pose, wrench)
     return row + 1
+
+
+@njit(cache=True, nogil=True)
+def actuate(action, lower, upper, clamped, ctrl):
+    """eq. (76): the action clamped to the actuators' limits and held in ``ctrl``; 0, or the channel
+    (1..4) of the first NaN (then nothing is written)."""
+    channel = clamp_command(action, lower, upper, clamped)
+    if channel == 0:
+        for i in range(4):
+            ctrl[i] = clamped[i]
+    return channel
 
 
 #: The slots of a vehicle's address row (:func:`mujoco_addresses`): what the compiled step reaches in
@@ -191,18 +211,42 @@ def eq6_substeps(arrays, table, row, nstep, pose, twist):
             row += 1
         _eq6_physics(arrays, None)
     if pose.shape[0] == 7:
-        x = arrays[0]
-        pose[0], pose[1], pose[2] = x[0], x[1], x[2]
-        pose[3], pose[4], pose[5], pose[6] = euler_to_quat(x[3], x[4], x[5])
-        twist[0], twist[1], twist[2] = x[6], x[7], x[8]
-        twist[3], twist[4], twist[5] = body_rates_from_euler_rates(x[3], x[4], x[9], x[10], x[11])
+        eq6_pose(arrays[0], pose, twist)
     return row
 
 
+@njit(cache=True, nogil=True)
+def eq6_pose(x, pose, twist):
+    """The eq. (6) state ``x`` as a free joint's: ``pose`` (position, quaternion), ``twist`` (world
+    velocity, body rates through eq. (2)), for dm_control's specs and renderers."""
+    pose[0], pose[1], pose[2] = x[0], x[1], x[2]
+    pose[3], pose[4], pose[5], pose[6] = euler_to_quat(x[3], x[4], x[5])
+    twist[0], twist[1], twist[2] = x[6], x[7], x[8]
+    twist[3], twist[4], twist[5] = body_rates_from_euler_rates(x[3], x[4], x[9], x[10], x[11])
+
+
 class QuadrotorPhysics(dm_mujoco.Physics):
-    """dm_control's Physics of models/quadrotor.xml ("body" variant: U1..U4 actuators at the CoM)."""
+    """dm_control's Physics of models/quadrotor.xml ("body" variant: U1..U4 actuators at the CoM).
+
+    :meth:`of_flight` makes it the physics of a :class:`quadctl.runner.Flight`: its ``MjData`` is the
+    flight plant's, and :meth:`step` flies the flight's control step with the command :meth:`hold`
+    gave (:meth:`quadctl.runner.Flight.step`: the flight loop's own statements). :meth:`for_vehicle`
+    makes a physics of its own, stepped by :func:`mujoco_substeps` (the benchmarks and replays)."""
 
     wrench = "xfrc"  # how disturbances reach MuJoCo (WRENCHES); set by for_vehicle
+    flight: Any = None  # the Flight this physics steps (of_flight), or None
+
+    @classmethod
+    def of_flight(cls, flight: Any) -> QuadrotorPhysics:
+        """The physics of ``flight`` (a :class:`quadctl.runner.Flight` on a MuJoCo plant of the "body"
+        variant): the plant's own model and data, stepped a control step at a time by the flight."""
+        plant = flight.plant
+        if not isinstance(plant, MujocoPlant) or plant.mixer is not None:
+            raise ConfigError(f"quadctl.env flies the body-variant MuJoCo plants and eq. (6), not {type(plant).__name__} with rotors")
+        physics = cls.__new__(cls)
+        physics.wrench, physics.flight = plant.wrench, flight
+        dm_mujoco.Physics.__init__(physics, dm_core.MjData(plant.data))
+        return physics
 
     @classmethod
     def for_vehicle(cls, vehicle: VehicleParams | None = None, *, timestep: float = PAPER_TIMESTEP, wrench: str = "xfrc") -> QuadrotorPhysics:
@@ -249,6 +293,11 @@ class QuadrotorPhysics(dm_mujoco.Physics):
         self._row = 0
         self._addresses = mujoco_addresses(model, data, self._pose, self._twist, self._wrench)
         self.failure: SimulationError | None = None
+        self._command = np.zeros(4)  # the command the next step flies (hold)
+        self._clamped = np.zeros(4)
+        if self.flight is not None:
+            self._clock = self.flight.plant._clock  # the flight's physics steps
+            self._substeps = self.flight.timing.substeps
 
     # --- episode ---------------------------------------------------------------------------------
     def reset(self, keyframe_id=None):  # noqa: ANN001 - dm_control's signature
@@ -256,6 +305,23 @@ class QuadrotorPhysics(dm_mujoco.Physics):
         self._clock[0] = 0.0
         self._row = 0
         self.failure = None
+
+    def begin(self) -> None:
+        """The flight of :meth:`of_flight` from its start (:meth:`quadctl.runner.Flight.begin`): its start
+        pose, stages and tables."""
+        self.failure = None
+        self.flight.begin()
+
+    def hold(self, command: np.ndarray, time: float) -> None:
+        """The command (U1..U4, 4 float64) the next :meth:`step` flies: a flight's physics flies it
+        through the flight's own step (which clamps it, eq. (76)); a physics of its own clamps it into
+        ``ctrl``. A NaN channel raises the flight's CommandError (``time``: when it was given)."""
+        if self.flight is not None:
+            self._command = command
+            return
+        channel = actuate(command, self._lower, self._upper, self._clamped, self._ctrl)
+        if channel:
+            raise nan_command_error(channel, time)
 
     def set_pose(self, position=(0.0, 0.0, 0.0), euler=(0.0, 0.0, 0.0)) -> None:
         """Put the vehicle at rest at ``position`` with ZYX ``euler`` angles (``MujocoPlant.reset``)."""
@@ -279,8 +345,13 @@ class QuadrotorPhysics(dm_mujoco.Physics):
         """``nstep`` physics steps, each as a flight's: the next disturbance row written (eq. (6): the
         "xfrc" path puts the world force m d_p and the world torque R J d_a at the current attitude into
         ``xfrc_applied``, the "generalized" path (m d_p, J d_a) into ``qfrc_applied``), then ``mj_step``.
-        MuJoCo resetting itself (a NaN or blow-up) stops the steps and sets :attr:`failure`."""
+        MuJoCo resetting itself (a NaN or blow-up) stops the steps and sets :attr:`failure`. The
+        physics of a flight (:meth:`of_flight`) flies its control step instead: ``nstep`` must be its
+        physics steps per control step."""
         if self.failure is not None:
+            return
+        if self.flight is not None:
+            self._fly(nstep)
             return
         if MJ_STEP is not None:  # the compiled core the vector environment steps too
             self._row, code = mujoco_substeps(self._addresses, self._dist, self._row, nstep, self._scale, self._xfrc, self._clock, MJ_STEP_ADDRESS)
@@ -297,6 +368,20 @@ class QuadrotorPhysics(dm_mujoco.Physics):
             self.failure = reset_error(code, float(self._clock[0] - 1.0) * self._dt)
             return
         if self.legacy_step:  # dm_control's default: mjData's derived position/velocity fields in sync, for renderers
+            _mj_step1(self._m, self._d)
+
+    def _fly(self, nstep: int) -> None:
+        flight = self.flight
+        if nstep != self._substeps:
+            raise ConfigError(f"the physics of a flight steps a whole control step ({self._substeps} physics steps), got nstep = {nstep}")
+        if flight._failure is not None or flight._k >= flight.steps:  # ended (at the start, or by a NaN command): nothing more to fly
+            return
+        code = flight._advance(self._command)
+        if code >= NAN_COMMAND:  # the flight's own failure, in its words: a NaN command raises it, as a flight's controller's would end it
+            self.failure = flight._error
+            if code < PHYSICS_FAILED:
+                raise flight._error
+        elif self.legacy_step:
             _mj_step1(self._m, self._d)
 
     # --- named read-outs -------------------------------------------------------------------------
@@ -378,6 +463,18 @@ class Eq6Physics(QuadrotorPhysics):
         physics._bind()
         return physics
 
+    @classmethod
+    def of_flight(cls, flight: Any) -> Eq6Physics:
+        """The physics of ``flight`` on the ``analytic`` plant: the flight's :class:`Eq6Plant` steps, the
+        MuJoCo model of its vehicle carries the state for dm_control's specs and renderers."""
+        if not isinstance(flight.plant, Eq6Plant):
+            raise ConfigError(f"Eq6Physics flies the analytic plant, not {type(flight.plant).__name__}")
+        model, _ = build_model("body", params=flight.vehicle, timestep=flight.timing.physics_dt)
+        physics = cls.__new__(cls)
+        physics._eq6, physics.flight = flight.plant, flight
+        dm_mujoco.Physics.__init__(physics, dm_core.MjData(dm_core.MjModel(model)))
+        return physics
+
     def _bind(self) -> None:
         super()._bind()
         plant = self._eq6
@@ -394,14 +491,31 @@ class Eq6Physics(QuadrotorPhysics):
         super().reset(keyframe_id)
         self._eq6.reset()
 
+    def begin(self) -> None:
+        super().begin()
+        eq6_pose(self._state, self._pose, self._twist)
+
     def set_pose(self, position=(0.0, 0.0, 0.0), euler=(0.0, 0.0, 0.0)) -> None:
         self._eq6.reset(position=position, euler=euler)
         super().set_pose(position, euler)
 
     def step(self, nstep: int = 1) -> None:
-        self._row = eq6_substeps(self._eq6._arrays, self._dist, self._row, nstep, self._pose, self._twist)
+        if self.flight is not None:
+            try:
+                self._fly_eq6(nstep)
+            finally:
+                eq6_pose(self._state, self._pose, self._twist)
+        else:
+            self._row = eq6_substeps(self._eq6._arrays, self._dist, self._row, nstep, self._pose, self._twist)
         if self.legacy_step:
             _mj_step1(self._m, self._d)
+
+    def _fly_eq6(self, nstep: int) -> None:
+        legacy, self.legacy_step = self.legacy_step, False  # step() runs mj_step1 itself, after the pose is written
+        try:
+            self._fly(nstep)
+        finally:
+            self.legacy_step = legacy
 
     def measure(self, s: np.ndarray) -> None:
         s[:] = self._state

@@ -1,23 +1,23 @@
 """The tracking task of a scenario as a ``dm_control.rl.control.Task``, and :func:`load`.
 
-A flight of ``quadctl fly`` and an episode of this task are the same thing, step for step:
+An episode of this task is a flight of ``quadctl fly``, step for step, because it is one:
+:func:`load` builds the :class:`quadctl.runner.Flight` of its spec, and the environment's physics is
+that flight's (:meth:`quadctl.env.physics.QuadrotorPhysics.of_flight`, the plant's own ``MjData``):
 
-* the same vehicle (:func:`quadctl.runner.vehicle_for_flight` of ``seed``, ``inertia_variation``,
-  ``mass_variation``) compiled into the same model (:class:`quadctl.env.physics.QuadrotorPhysics`);
-* the same start pose (``start``, ``start_offset``), reference table (the scenario on the control grid
-  t_k = k control_dt, over ``duration``) and disturbance table (on the physics grid, times
-  ``disturbance_scale``, shifted by ``disturbance_time_shift``, plus the environment ``stages``:
-  wind, pushes), computed by the same expressions as in :func:`quadctl.runner.fly`;
-* the same control step: the action (U1..U4) is clamped to the actuators' limits (eq. (76),
-  ``clamp_command``) and held over the control step; before each physics step the next disturbance
-  row (eq. (6)) is written as the ``plant`` writes it ("mujoco": ``xfrc_applied``, world torque at the
-  attitude of that moment; "mujoco-generalized": ``qfrc_applied``; "analytic": held by eq. (6)'s own
-  plant, :class:`quadctl.env.physics.Eq6Physics`);
+* the vehicle, start pose, reference table and disturbance table (the environment stages, wind and
+  pushes, included) are the flight's;
+* ``before_step`` hands the action (U1..U4) to the physics, and ``Physics.step`` flies the flight's
+  control step with it (:meth:`quadctl.runner.Flight.step`, the flight loop's own compiled
+  statements): the clamp to the actuators' limits (eq. (76)), each physics step's disturbance row
+  written as the ``plant`` writes it ("mujoco": ``xfrc_applied``, the world torque at the attitude of
+  that moment; "mujoco-generalized": ``qfrc_applied``; "analytic": eq. (6)'s own plant, the MuJoCo
+  model only carrying its state, :class:`quadctl.env.physics.Eq6Physics`), MuJoCo's reset check;
 * the same end: the scenario's end (n = ceil(T / control_dt) control steps; a truncation, discount
   1), or divergence with the flight's limits and ``divergence_code`` (a termination, discount 0):
   the state not finite, |x - x_d| + |y - y_d| + |z - z_d| > ``max_position_error``, |phi| or |theta|
-  > ``max_tilt``, or MuJoCo resetting itself. :attr:`TrackingTask.failure` then holds the same
-  failure dict as ``FlightResult.failure``.
+  > ``max_tilt``, MuJoCo resetting itself, or a NaN action (which also raises the flight's
+  :class:`~quadctl.errors.CommandError`). :attr:`TrackingTask.failure` then holds the same failure
+  dict as ``FlightResult.failure``.
 
 Observations (an ``OrderedDict`` of float64 arrays, :data:`OBSERVATIONS`), at t_k:
 ``position_error`` p - p_d and ``velocity_error`` v - v_d (e of eq. (16) and its rate, world, m and
@@ -58,14 +58,10 @@ from quadctl.errors import ConfigError, UnknownNameError, require
 from quadctl.env.physics import Eq6Physics, QuadrotorPhysics
 from quadctl.frames import body_rates_from_euler_rates, euler_to_quat
 from quadctl.flight.record import divergence_code, failure_dict, failure_of
-from quadctl.model import PAPER_TIMESTEP
-from quadctl.plant.base import clamp_command, nan_command_error
 from quadctl.plant.mujoco_plant import mujoco_measure
-from quadctl.runner import nominal_params, stage_disturbance, vehicle_for_flight
-from quadctl.spec import DivergenceLimits, FlightSpec
+from quadctl.spec import FlightSpec
 from quadctl.scenarios import Scenario
-from quadctl.stages.base import EnvironmentStage, FlightContext
-from quadctl.state import Reference
+from quadctl.stages.base import EnvironmentStage
 
 #: Plants an environment flies: name -> how disturbances reach MuJoCo (QuadrotorPhysics.wrench).
 PLANTS = {"mujoco": "xfrc", "mujoco-generalized": "generalized", "analytic": "eq6"}
@@ -208,17 +204,6 @@ def observe_state(s, qw, qx, qy, qz, p, q, r, force, refs, k, ahead, w, obs):
 
 
 @njit(cache=True, nogil=True)
-def actuate(action, lower, upper, clamped, ctrl):
-    """eq. (76): the action clamped to the actuators' limits and held in ``ctrl``; 0, or the channel
-    (1..4) of the first NaN (then nothing is written)."""
-    channel = clamp_command(action, lower, upper, clamped)
-    if channel == 0:
-        for i in range(4):
-            ctrl[i] = clamped[i]
-    return channel
-
-
-@njit(cache=True, nogil=True)
 def normalized_action(action, mid, half, out):
     """A normalised action in [-1, 1] (clipped to it) mapped affinely onto the limits: mid + half a."""
     for i in range(4):
@@ -229,52 +214,35 @@ def normalized_action(action, mid, half, out):
 class TrackingTask(control.Task):
     """Track one scenario's reference under its disturbances (module doc: observations, reward, end)."""
 
-    def __init__(
-        self,
-        scenario: str | Scenario = "2",
-        *,
-        start: str = "origin",
-        control_dt: float = PAPER_TIMESTEP,
-        physics_dt: float = PAPER_TIMESTEP,
-        disturbance_scale: float = 1.0,
-        disturbance_time_shift: float = 0.0,
-        start_offset: Sequence[float] = (0.0,) * 6,
-        limits: DivergenceLimits = DivergenceLimits(),
-        preview: Sequence[float] = PREVIEW,
-        reward: Reward = Reward(),
-        plant: str = "mujoco",
-    ) -> None:
-        checked = FlightSpec(scenario=scenario, start=start, physics_dt=physics_dt, control_dt=control_dt, disturbance_scale=disturbance_scale,
-                             disturbance_time_shift=disturbance_time_shift, start_offset=tuple(start_offset), limits=limits)  # fmt: skip
-        scen, substeps, start_offset = checked.timing.scenario, checked.timing.substeps, checked.start_offset  # every bound of the flight's, once
+    def __init__(self, flight: Any, *, preview: Sequence[float] = PREVIEW, reward: Reward = Reward()) -> None:
+        """The task of ``flight`` (a :class:`quadctl.runner.Flight`, which :func:`load` builds from its
+        spec): its scenario, timing, start and limits, its tables (the references, then the preview
+        past their end; the disturbances, the world's stages included), flown by its physics
+        (:meth:`QuadrotorPhysics.of_flight`). ``preview``: s ahead in ``reference_preview``."""
         preview = tuple(float(v) for v in preview)
         require(len(preview) >= 1 and all(math.isfinite(v) and v > 0.0 for v in preview), "preview", "one or more times > 0 s", preview)
         if not isinstance(reward, Reward):
             raise ConfigError(f"reward must be a quadctl.env.Reward, got {reward!r}")
         super().__init__()
+        spec, timing = flight.spec, flight.timing
+        scen, control_dt, n = timing.scenario, timing.control_dt, flight.steps
         self.scenario = scen
-        self.start = start
-        self.control_dt, self.physics_dt, self.substeps = float(control_dt), float(physics_dt), substeps
-        self.disturbance_scale, self.disturbance_time_shift = float(disturbance_scale), float(disturbance_time_shift)
-        self.start_offset = start_offset
-        self.limits = limits
+        self.start = spec.start
+        self.control_dt, self.physics_dt, self.substeps = float(control_dt), float(timing.physics_dt), timing.substeps
+        self.disturbance_scale, self.disturbance_time_shift = float(spec.disturbance_scale), float(spec.disturbance_time_shift)
+        self.start_offset = spec.start_offset
+        self.limits = limits = spec.limits
         self.reward = reward
         self.preview = preview
-        self.plant = plant
-        self.stages: list[str] = []  # environment stages added (describe())
-
-        # The tables of quadctl.runner.fly, by the same expressions (the same bits).
-        n = math.ceil(scen.duration / control_dt - 1e-9)
+        self.plant = spec.plant
+        self.stages = [stage.describe() for stage, _, _ in flight.prepared["environment"]]  # the world's and the spec's
         self.steps = n
-        self.time = np.arange(n) * control_dt
+        self.time = flight.t_control
         self.ahead = np.array([max(1, round(tau / control_dt)) for tau in preview], dtype=np.int64)
         extra = np.arange(n, n + 1 + int(self.ahead.max())) * control_dt  # t_n and the preview past the end
-        self.references = np.ascontiguousarray(np.concatenate([scen.reference(self.time), scen.reference(extra)]))
-        t_phys = np.arange(n * substeps) * physics_dt
-        self.disturbances = np.ascontiguousarray(disturbance_scale * scen.disturbances(t_phys + disturbance_time_shift))  # bounded by the spec
-        r0 = Reference(*self.references[0].tolist())
-        pose = (0.0,) * 6 if start == "origin" else (r0.x, r0.y, r0.z, 0.0, 0.0, r0.psi)
-        self.pose = tuple(a + b for a, b in zip(pose, start_offset))
+        self.references = np.ascontiguousarray(np.concatenate([flight.references, scen.reference(extra)]))
+        self.disturbances = flight.disturbances
+        self.pose = flight.start_pose
 
         self._layout = _observation_layout(len(preview))
         sizes = [int(np.prod(shape)) for _, shape in self._layout]
@@ -304,8 +272,7 @@ class TrackingTask(control.Task):
     def initialize_episode(self, physics: QuadrotorPhysics) -> None:
         self._require_physics(physics)
         self._work[0:4] = physics._upper
-        physics.set_pose(self.pose[:3], self.pose[3:])
-        physics.set_disturbances(self.disturbances)
+        physics.begin()  # the flight's start: its pose, its stages, its tables
         self._k = 0
         self._prev[:] = 0.0
         self.failure, self.failed_in_physics = None, False
@@ -317,9 +284,7 @@ class TrackingTask(control.Task):
         a = np.asarray(action, dtype=np.float64)
         if a.shape != (4,):
             raise ConfigError(f"action must be 4 values (U1, U2, U3, U4), got shape {a.shape}")
-        channel = actuate(a, physics._lower, physics._upper, self._clamped, physics._ctrl)
-        if channel:
-            raise nan_command_error(channel, self._k * self.substeps * self.physics_dt)
+        physics.hold(a, self._k * self.substeps * self.physics_dt)  # clamped (eq. (76)) by the flight's own step
 
     def after_step(self, physics: QuadrotorPhysics) -> None:
         self._k += 1
@@ -376,17 +341,6 @@ class TrackingTask(control.Task):
     def observation_spec(self, physics: QuadrotorPhysics) -> collections.OrderedDict:
         return collections.OrderedDict((name, specs.Array(shape, np.float64, name=name)) for name, shape in self._layout)
 
-    def add_disturbances(self, table: np.ndarray, description: str = "") -> None:
-        """Add an environment stage's accelerations (a row per physics step) to the disturbance table
-        (:func:`load` does it for ``stages``, as ``fly`` does); from the next reset on."""
-        from quadctl.runner import add_disturbance
-
-        table = np.asarray(table, dtype=float)
-        require(table.shape[0] == self.disturbances.shape[0] and table.shape[1] in (6, 12), "environment disturbance",
-                f"shape ({self.disturbances.shape[0]}, 6 or 12)", table.shape)  # fmt: skip
-        self.disturbances = np.ascontiguousarray(add_disturbance(self.disturbances, table, np.arange(table.shape[0]) * self.physics_dt))
-        self.stages.append(description)
-
     # --- read-outs for policies and recorders -----------------------------------------------------
     @property
     def step_index(self) -> int:
@@ -410,8 +364,8 @@ class TrackingTask(control.Task):
         return collections.OrderedDict((name, flat[sl].reshape(shape)) for name, sl, shape in self._slices)
 
     def _require_physics(self, physics: object) -> None:
-        if not isinstance(physics, QuadrotorPhysics):
-            raise ConfigError(f"TrackingTask needs a quadctl.env.QuadrotorPhysics, got {type(physics).__name__}")
+        if not isinstance(physics, QuadrotorPhysics) or physics.flight is None:
+            raise ConfigError(f"TrackingTask needs the physics of its flight (QuadrotorPhysics.of_flight), got {type(physics).__name__}")
 
 
 def load(
@@ -480,14 +434,14 @@ def environment(spec: FlightSpec, *, preview: Sequence[float] = PREVIEW, reward:
         if getattr(stage, "in_step", False):
             raise ConfigError(f"quadctl.env flies environment stages that act before the episode (wind, timed pushes); {stage.describe()} "
                               "reacts to the flight in every step: fly it with quadctl.fly")  # fmt: skip
-    physics, vehicle, nominal = vehicle_physics(seed=seed, inertia_variation=spec.inertia_variation, mass_variation=spec.mass_variation, physics_dt=physics_dt,
-                                                wrench=PLANTS[spec.plant], vehicle=spec.vehicle)  # fmt: skip
-    task = TrackingTask(scen, start=spec.start, control_dt=control_dt, physics_dt=physics_dt, disturbance_scale=spec.disturbance_scale,
-                        disturbance_time_shift=spec.disturbance_time_shift, start_offset=spec.start_offset, limits=spec.limits, preview=preview,
-                        reward=reward, plant=spec.plant)  # fmt: skip
-    for position, stage in enumerate(stages):  # as fly: the world's accelerations join the scenario's, before the episode
-        context = FlightContext(task.steps, control_dt, physics_dt, int(seed), vehicle, nominal, physics, position)
-        task.add_disturbances(stage_disturbance(stage, context, np.arange(task.steps * task.substeps) * physics_dt), stage.describe())
+    from quadctl.plant.mujoco_plant import pictured
+    from quadctl.runner import Flight
+
+    with pictured():  # the plant's model keeps its textures: a viewer draws this physics
+        flight = Flight(spec)
+    physics = Eq6Physics.of_flight(flight) if spec.plant == "analytic" else QuadrotorPhysics.of_flight(flight)
+    vehicle, nominal = flight.vehicle, flight.nominal
+    task = TrackingTask(flight, preview=preview, reward=reward)
     options = {"seed": int(seed), "plant": spec.plant, "vehicle": spec.vehicle, "start": spec.start, "inertia_variation": spec.inertia_variation,
                "mass_variation": spec.mass_variation, "disturbance_scale": spec.disturbance_scale, "disturbance_time_shift": spec.disturbance_time_shift,
                "start_offset": list(spec.start_offset), "physics_dt": physics_dt, "control_dt": control_dt}  # fmt: skip
@@ -495,16 +449,6 @@ def environment(spec: FlightSpec, *, preview: Sequence[float] = PREVIEW, reward:
                               legacy_step=legacy_step)  # fmt: skip
     env.spec = spec
     return env
-
-
-def vehicle_physics(*, seed: int, inertia_variation: float, mass_variation: float, physics_dt: float, wrench: str = "xfrc",
-                    vehicle: str = "paper") -> tuple[QuadrotorPhysics, Any, Any]:  # fmt: skip
-    """(physics, vehicle, nominal): the ``vehicle`` (quadctl.vehicles) ``quadctl fly`` draws from ``seed`` and its physics."""
-    nominal = nominal_params(vehicle)
-    vehicle = vehicle_for_flight(nominal, inertia_variation=inertia_variation, mass_variation=mass_variation, seed=int(seed))
-    if wrench == "eq6":
-        return Eq6Physics.for_vehicle(vehicle, timestep=physics_dt), vehicle, nominal
-    return QuadrotorPhysics.for_vehicle(vehicle, timestep=physics_dt, wrench=wrench), vehicle, nominal
 
 
 class TrackingEnvironment(control.Environment):
@@ -518,7 +462,6 @@ class TrackingEnvironment(control.Environment):
 
 __all__ = [
     "load",
-    "vehicle_physics",
     "TrackingEnvironment",
     "TrackingTask",
     "Reward",
@@ -527,5 +470,4 @@ __all__ = [
     "observe",
     "observe_eq6",
     "observe_state",
-    "actuate",
 ]

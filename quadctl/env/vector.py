@@ -289,11 +289,8 @@ class TrackVectorEnv(VectorEnv):
                                dtype=np.int64)  # fmt: skip
 
         n, size = num_envs, task.observation_size
-        if per_vehicle_tables:
-            tables = [task.disturbances] + [load(spec.replace(seed=spec.seed + i), **options).task.disturbances for i in range(1, n)]
-        else:
-            tables = [task.disturbances]
-        self._tables = np.ascontiguousarray(np.stack(tables))
+        self._per_vehicle_tables, self._spec, self._load_options, self._first_table = per_vehicle_tables, spec, options, task.disturbances
+        self._tables = np.ascontiguousarray(np.stack([task.disturbances] * (n if per_vehicle_tables else 1)))  # _fly_vehicle draws each
         self._table_of = np.arange(n, dtype=np.int64) if per_vehicle_tables else np.zeros(n, dtype=np.int64)
         self._rows = np.zeros(n, dtype=np.int64)
         self._ks = np.zeros(n, dtype=np.int64)
@@ -392,10 +389,13 @@ class TrackVectorEnv(VectorEnv):
 
     # --- vehicles -------------------------------------------------------------------------------
     def _fly_vehicle(self, i: int, seed: int) -> None:
-        """Sub-environment i flies the vehicle of ``quadctl fly --seed seed`` (the single environment's
-        ``_fly_vehicle``: the same task, only the vehicle changes)."""
+        """Sub-environment i flies the flight of ``quadctl fly --seed seed``, as the single environment's
+        ``_fly_vehicle``: its vehicle, and its environment stages' draws (their table) where it has any."""
         if seed == self.vehicle_seeds[i]:
             return
+        if self._per_vehicle_tables:  # the spec's own seed's table is sub-environment 0's at construction
+            seeded = self._first_table if seed == self._spec.seed else load(self._spec.replace(seed=int(seed)), **self._load_options).task.disturbances
+            self._tables[i] = seeded
         o = self._options
         vehicle = vehicle_for_flight(self._nominal, inertia_variation=o["inertia_variation"], mass_variation=o["mass_variation"], seed=int(seed))
         self._vehicles[i] = vehicle

@@ -29,11 +29,11 @@ from quadctl.flight.step import (
     StepParts,
     StepShape,
     compiled_step,
-    compiled_stepping,
+    compiled_steps,
     loop_source,
     python_loop,
     python_step,
-    python_stepping,
+    python_steps,
     step_source,
 )
 from quadctl.layout import pack
@@ -302,34 +302,34 @@ def failure_at(
 
 
 class PipelineStepper:
-    """A bound flight flown one command at a time, in the two halves of the control step that the
-    controller's slot divides (:func:`quadctl.flight.step.stepping_source`): :meth:`observe` reads and
-    checks the state of step k and runs the sensor stages into the record's row k; the caller writes
-    the command into the row's command columns; :meth:`act` runs the rest of the control step and its
-    physics steps. Compiled where every part is (then both halves are numba functions), else Python."""
+    """A bound flight flown one command at a time: the flight loop as a generator that yields at the
+    controller's slot (:func:`quadctl.flight.step.steps_source`), compiled where every part is, else
+    Python. :meth:`start` runs the observation half of step 0; :meth:`advance` takes the command of
+    step k, runs its action half and physics steps, then the observation half of step k + 1."""
 
-    def __init__(self, bound: BoundPipeline, plant: Plant, substeps: int) -> None:
-        self.bound, self.substeps = bound, substeps
-        parts = bound.parts
+    def __init__(self, bound: BoundPipeline, plant: Plant, substeps: int, steps: int) -> None:
+        self.bound, self.substeps, self.steps = bound, substeps, steps
         self.compiled = not bound.why
         self.why = list(bound.why)
         if self.compiled:
-            self._observe, self._act, new = compiled_stepping(parts)
+            self._steps, new = compiled_steps(bound.parts)
             if new:
-                LOG.info("compiling the flight's stepping for this combination of parts once (numba, ~2-20 s; cached on disk afterwards)")
-            row = bound.record[0]
-            _compile_now(self._observe, (0, row, *bound.args))
-            _compile_now(self._act, (substeps, bound.physics_arg, 0, row, *bound.args))
+                LOG.info("compiling the flight's steps for this combination of parts once (numba, ~2-20 s; cached on disk afterwards)")
         else:
-            self._observe, self._act = python_stepping(dataclasses.replace(parts, physics=bound.physics_py))
+            self._steps = python_steps(dataclasses.replace(bound.parts, physics=bound.physics_py))
+        self.command = np.zeros(4)  # the command of the step under way: the generator reads it on its next step
 
-    def observe(self, k: int) -> int:
-        """The observation half of control step ``k`` into row k: 0, or the check's failing code."""
-        return self._observe(k, self.bound.record[k], *self.bound.args)
+    def start(self) -> int:
+        """The flight from step 0 (a new generator): 0 once step 0 is observed, or the check's failing code."""
+        b = self.bound
+        self._next = self._steps(self.steps, self.substeps, b.physics_arg, self.command, b.record, *b.args).__next__
+        return self._next()
 
-    def act(self, k: int) -> int:
-        """The action half of control step ``k`` on the command in row k: 0, or the failing code."""
-        return self._act(self.substeps, self.bound.physics_arg, k, self.bound.record[k], *self.bound.args)
+    def advance(self, command: np.ndarray) -> int:
+        """``command`` flies the step under way: 0 once the next step is observed, ENDED after the last
+        step, or the failing code (a check's, 1 to 3, is the next step's)."""
+        self.command[:] = command
+        return self._next()
 
 
 _READY: set[tuple[int, tuple[bytes, ...]]] = set()  # (dispatcher, argument fingerprints) compiled or loaded in this process

@@ -160,35 +160,72 @@ def _physics_lines(shape: StepShape, indent: str, fail: str) -> list[str]:
     return [indent + line for line in lines]
 
 
-def stepping_source(shape: StepShape, *, decorate: str = "") -> str:
-    """The source of a flight flown one command at a time (:meth:`quadctl.runner.Flight.step`), in
-    the two halves of the control step the controller's slot divides: ``observe_step`` (the true state
-    read and checked, the sensor stages: 0 or the failing code) and ``act_step`` (the command the
-    caller wrote into ``row``'s command columns through the actuator stages, the clamp, the plant and
-    the control step's physics steps: 0 or the failing code). The statements are the flight loop's
-    own (:func:`loop_source`), so a command sequence flown this way flies the loop's numbers."""
+#: What :func:`steps_source`'s generator yields after the last control step's physics.
+ENDED = -1
+
+
+def steps_source(shape: StepShape, *, decorate: str = "") -> str:
+    """The source of ``flight_steps``, the flight loop as a generator that yields at the controller's
+    slot, for a flight flown one command at a time (:meth:`quadctl.runner.Flight.step`). Each
+    control step k: the observation half (the true state read into ``record[k]`` and checked, the
+    sensor stages), then ``yield 0``: the caller reads the measurement and writes its command into
+    ``command``; on the next ``next()``, the command into the row and the action half (the actuator
+    stages, the clamp, the plant and the step's physics steps). A failure yields its code and ends
+    the generator (a check's code, 1 to 3, is then the next step's); after the last step it yields
+    :data:`ENDED`. The statements are the flight loop's own (:func:`loop_source`), so commands given
+    this way fly the loop's numbers; the arguments are taken once, so a step costs a ``next()``."""
     pa = [f"pa{i}" for i in range(shape.plant_arrays)]
-    args = _step_args(shape)
-    packed = f"    pa = ({', '.join(pa)}{',' if len(pa) == 1 else ''})"
+    fail = "yield {}; return"
     lines = [
         *([decorate] if decorate else []),
-        f"def observe_step({', '.join(args)}):",
-        packed,
-        *["    " + line for line in _observe_lines(shape, "return {}")],
-        "    return 0",
-        "",
-        "",
-        *([decorate] if decorate else []),
-        f"def act_step(substeps, physics_arg, {', '.join(args)}):",
-        packed,
-        f"    t = k * limits[{LIMITS.control_dt}]",
-        f"    s = row[{STATE_AT}:{STATE_AT + 12}]",
-        f"    u = row[{COMMAND_AT}:{COMMAND_AT + 4}]",
-        *["    " + line for line in _act_lines(shape, "return {}")],
-        *_physics_lines(shape, "    ", "return {}"),
-        "    return 0",
+        f"def flight_steps(n, substeps, physics_arg, command, record, {', '.join(_step_args(shape)[2:])}):",
+        f"    pa = ({', '.join(pa)}{',' if len(pa) == 1 else ''})",
+        "    for k in range(n):",
+        "        row = record[k]",
+        *["        " + line for line in _observe_lines(shape, fail)],
+        "        yield 0  # the controller's slot: the caller's command, in command, for step k",
+        f"        u = row[{COMMAND_AT}:{COMMAND_AT + 4}]",
+        "        for i in range(4):",
+        "            u[i] = command[i]",
+        *["        " + line for line in _act_lines(shape, fail)],
+        *_physics_lines(shape, "        ", fail),
+        f"    yield {ENDED}",
     ]
     return "\n".join(lines) + "\n"
+
+
+def python_steps(parts: StepParts) -> Any:
+    """``flight_steps`` of :func:`steps_source` run as Python, its names bound to ``parts``."""
+    ns = parts.namespace()
+    exec(compile(steps_source(parts.shape), "<quadctl flight steps>", "exec"), ns)  # noqa: S102 - our own generated source
+    return ns["flight_steps"]
+
+
+def compiled_steps(parts: StepParts) -> tuple[Any, bool]:
+    """(flight_steps, new): :func:`steps_source` compiled with numba for this combination of kernels,
+    as :func:`compiled_step` builds the loop (once per process; from the disk cache when every
+    kernel is importable by name). ``parts.physics`` must be a kernel."""
+    key = ("steps", parts.shape, *(getattr(parts, n) for n in (*_PLANT_PARTS, "physics")), parts.sensors, parts.actuators, parts.events, parts.samplers)
+    with _COMPILING:
+        built = _COMPILED.get(key)
+        if built is not None:
+            return built, False
+        bindings = {k: v for k, v in parts.namespace().items() if v is not None}
+        imports = {name: _import_path(fn) for name, fn in bindings.items()}
+        cached = None
+        if all(path is not None for path in imports.values()):
+            cached = _cached_source(steps_source(parts.shape, decorate="@njit(cache=True, nogil=True)"), bindings, imports)  # type: ignore[arg-type]
+        if cached is not None:
+            module, new = cached
+            steps = module.flight_steps
+        else:
+            from numba import njit
+
+            ns = dict(bindings)
+            exec(compile(steps_source(parts.shape), "<quadctl compiled flight steps>", "exec"), ns)  # noqa: S102
+            steps, new = njit(ns["flight_steps"], nogil=True), True
+        _COMPILED[key] = steps
+    return steps, new
 
 
 #: The code a flight loop adds to a physics kernel's nonzero code.
@@ -273,7 +310,7 @@ class StepParts:
 
     def namespace(self) -> dict[str, Any]:
         ns: dict[str, Any] = {name: getattr(self, name) for name in (*_PLANT_PARTS, "physics")}
-        if self.controller is not None:  # None: the slot is the caller's, who writes the command (stepping_source)
+        if self.controller is not None:  # None: the slot is the caller's, who writes the command (steps_source)
             ns["controller"] = self.controller
         if self.signals is not None:
             ns["signals"] = self.signals
@@ -356,40 +393,6 @@ def _build_compiled(parts: StepParts) -> tuple[Any, Any | None, bool]:
     ns2 = dict(ns)
     exec(compile(loop_source(parts.shape, inline_step=True), "<quadctl compiled flight loop>", "exec"), ns2)  # noqa: S102
     return step, njit(ns2["flight_loop"], nogil=True, **({} if counted else _UNCOUNTED)), True
-
-
-def python_stepping(parts: StepParts) -> tuple[Any, Any]:
-    """(observe_step, act_step) of :func:`stepping_source` run as Python, their names bound to ``parts``."""
-    ns = parts.namespace()
-    exec(compile(stepping_source(parts.shape), "<quadctl flight stepping>", "exec"), ns)  # noqa: S102 - our own generated source
-    return ns["observe_step"], ns["act_step"]
-
-
-def compiled_stepping(parts: StepParts) -> tuple[Any, Any, bool]:
-    """(observe_step, act_step, new) of :func:`stepping_source` compiled with numba for this
-    combination of kernels, as :func:`compiled_step` builds the loop: once per process, from the disk
-    cache when every kernel is importable by name. ``parts.physics`` must be a kernel."""
-    key = ("stepping", parts.shape, *(getattr(parts, n) for n in (*_PLANT_PARTS, "physics")), parts.sensors, parts.actuators, parts.events, parts.samplers)
-    with _COMPILING:
-        built = _COMPILED.get(key)
-        if built is not None:
-            return (*built, False)
-        bindings = {k: v for k, v in parts.namespace().items() if v is not None}
-        imports = {name: _import_path(fn) for name, fn in bindings.items()}
-        cached = None
-        if all(path is not None for path in imports.values()):
-            cached = _cached_source(stepping_source(parts.shape, decorate="@njit(cache=True, nogil=True)"), bindings, imports)  # type: ignore[arg-type]
-        if cached is not None:
-            module, new = cached
-            observe, act = module.observe_step, module.act_step
-        else:
-            from numba import njit
-
-            ns = dict(bindings)
-            exec(compile(stepping_source(parts.shape), "<quadctl compiled flight stepping>", "exec"), ns)  # noqa: S102
-            observe, act, new = njit(ns["observe_step"], nogil=True), njit(ns["act_step"], nogil=True), True
-        _COMPILED[key] = (observe, act)
-    return observe, act, new
 
 
 #: numba's flag for a function compiled without reference counting (:func:`loop_source`).
@@ -485,12 +488,13 @@ __all__ = [
     "StepParts",
     "step_source",
     "loop_source",
-    "stepping_source",
+    "steps_source",
     "python_step",
     "python_loop",
-    "python_stepping",
+    "python_steps",
     "compiled_step",
-    "compiled_stepping",
+    "compiled_steps",
+    "ENDED",
     "PHYSICS_FAILED",
     "STOPPED",
 ]

@@ -13,6 +13,7 @@ wrench, written before every physics step, one of two ways (``wrench``):
 
 from __future__ import annotations
 
+import contextlib
 import copy
 import logging
 import math
@@ -180,22 +181,39 @@ _BUILT_ONCE_KEPT = 64
 _MODELS_LOCK = threading.Lock()  # a sweep's threads fly at once (quadctl.montecarlo)
 
 
+_PICTURES = threading.local()  # pictured(): the plants this thread builds keep their models' textures
+
+
+@contextlib.contextmanager
+def pictured():
+    """MuJoCo plants built by this thread inside the block keep their models' textures (the floor's
+    grid), which only rendering reads: the plant of a flight a viewer draws (quadctl.env). Its
+    physics is the same, number for number."""
+    before = getattr(_PICTURES, "on", False)
+    _PICTURES.on = True
+    try:
+        yield
+    finally:
+        _PICTURES.on = before
+
+
 def compiled_model(variant: str, params: VehicleParams | None, timestep: float) -> tuple[mujoco.MjModel, VehicleParams]:
-    """:func:`quadctl.model.build_model`'s (model, params read back), without pictures (a plant renders
+    """:func:`quadctl.model.build_model`'s (model, params read back), without pictures unless :func:`pictured` (a plant renders
     nothing), the model a copy of its own. A vehicle compiled a second time is kept, with the last few
     (per version of the model file), and copied from then on, since compiling one costs more than a
     short flight's physics and a session flies the same vehicle again and again (controllers compared,
     a figure's flights, a sweep's controllers on one sample); a vehicle flown once (a Monte Carlo
     draw) compiles its own and is handed over as it is, no copy kept."""
     path = model_path(variant, params.name) if params is not None else model_path(variant)
-    key = (variant, str(path), path.stat().st_mtime_ns, params, float(timestep))
+    pictures = getattr(_PICTURES, "on", False)
+    key = (variant, str(path), path.stat().st_mtime_ns, params, float(timestep), pictures)
     with _MODELS_LOCK:
         built = _MODELS.get(key)
         if built is not None:
             _MODELS.move_to_end(key)
     if built is not None:
         return copy.copy(built[0]), built[1]
-    built = build_model(variant, params=params, timestep=timestep, pictures=False)  # outside the lock: threads compile at once
+    built = build_model(variant, params=params, timestep=timestep, pictures=pictures)  # outside the lock: threads compile at once
     with _MODELS_LOCK:
         if _BUILT_ONCE.pop(key, 0) is None:  # the second time: kept
             _MODELS[key] = built

@@ -247,6 +247,47 @@ def test_vehicle_and_disturbances_are_the_flights():
         assert not physics.data.qfrc_applied.any()
 
 
+def test_the_environment_steps_its_flight():
+    """The physics is its flight's (quadctl.runner.Flight): the same MjData the flight's plant steps,
+    one control step per dm_control step, and the episode's record is the flight's own result."""
+    env = qe.load(SHORT, physics_dt=0.0045, control_dt=0.009, seed=4)
+    flight = env.physics.flight
+    assert env.physics.data.ptr is flight.plant.data  # one MjData: what dm_control sees is what the flight flies
+    ts, hover = env.reset(), [nominal_params().hover_thrust, 0.0, 0.0, 0.0]
+    for k in range(1, 40):
+        ts = env.step(hover)
+        assert flight.step_index == env.task.step_index == k and env.physics.physics_steps == 2 * k
+        np.testing.assert_array_equal(ts.observation["position"], flight.plant.state()[:3])
+    stepped = flight.result()
+    assert len(stepped) == 39 and (stepped.commands == hover).all()
+    np.testing.assert_array_equal(stepped.applied[:, 0], np.full(39, hover[0]))
+    with pytest.raises(ConfigError, match="whole control step"):
+        env.physics.step(1)
+
+
+def test_a_nan_action_raises_and_ends_the_episode():
+    env = qe.load(SHORT)
+    env.reset()
+    env.step([15.0, 0.0, 0.0, 0.0])
+    with pytest.raises(CommandError, match="command U2 is NaN"):
+        env.step([15.0, math.nan, 0.0, 0.0])
+    ts = env.step([15.0, 0.0, 0.0, 0.0])
+    assert ts.last() and ts.discount == 0.0 and env.task.failure["quantity"] == "U2"
+
+
+def test_gym_reset_seed_draws_that_seeds_wind_as_fly_does():
+    """reset(seed=s) flies the flight of ``quadctl fly --seed s``: its vehicle and its stages' draws."""
+    from quadctl.stages import Wind
+    from quadctl.wind import DrydenTurbulence
+
+    stages = (Wind(DrydenTurbulence(airspeed=5.0, altitude=10.0, intensity="moderate"), drag=(0.3, 0.3, 0.3)),)
+    env = qe.gym.TrackEnv(TINY, stages=stages, seed=3)
+    for seed in (3, 8, 3):
+        env.reset(seed=seed)
+        np.testing.assert_array_equal(env.task.disturbances, qe.load(TINY, stages=stages, seed=seed).task.disturbances, strict=True)
+    assert not np.array_equal(qe.load(TINY, stages=stages, seed=8).task.disturbances, env.task.disturbances)
+
+
 def test_named_readouts_and_observations():
     env = qe.load(SHORT, start="reference", preview=(0.05, 0.5))
     physics, task = env.physics, env.task
