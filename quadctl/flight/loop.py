@@ -26,7 +26,9 @@ from quadctl.flight.record import LIMITS, MEASURED_AT, failure_dict, failure_of,
 from quadctl.flight.step import (
     PHYSICS_FAILED,
     STOPPED,
+    SLOTS,
     StepParts,
+    added_ports,
     StepShape,
     compiled_step,
     compiled_steps,
@@ -215,13 +217,12 @@ def bind_pipeline(
         ctrl_fn, signals_fn, cm, cp, signal_start, ctrl_compiled = _controller_part(controller, refs, kept, why)
     else:
         ctrl_fn, signals_fn, cm, cp, signal_start, ctrl_compiled = None, None, np.zeros(1), np.zeros(1), 0, True
-    sensor_fns = tuple(_stage_part(s, why) for s, _, _ in sensors)
-    actuator_fns = tuple(_stage_part(a, why) for a, _, _ in actuators)
-    event_fns = tuple(_stage_part(e, why) for e, _, _ in events)
+    groups = {"sensors": sensors, "actuators": actuators, "events": events}  # each slot's (stage, mem, par), by its field (SLOTS)
+    fns = {slot.field: tuple(_stage_part(stage, why) for stage, _, _ in groups[slot.field]) for slot in SLOTS}
     samplers, sampler_fns = _sampler_parts(sensors, why)
-    shape = StepShape(len(sensors), len(actuators), len(arrays), ctrl_compiled, len(events), metrics_tap is not None, samplers)
-    parts = StepParts(shape, measure, actuate, disturb, applied, ctrl_fn, signals_fn, sensor_fns, actuator_fns, physics if not why else None, event_fns,
-                      sampler_fns)  # fmt: skip
+    shape = StepShape(plant_arrays=len(arrays), compiled_controller=ctrl_compiled, metrics=metrics_tap is not None, samplers=samplers,
+                      **{slot.field: len(groups[slot.field]) for slot in SLOTS})  # fmt: skip
+    parts = StepParts(shape, measure, actuate, disturb, applied, ctrl_fn, signals_fn, physics=physics if not why else None, samplers=sampler_fns, **fns)
 
     signals_at = record_width(bool(sensors), 0)
     width = record_width(bool(sensors), len(kept))
@@ -231,8 +232,9 @@ def bind_pipeline(
     for c, lo, hi in zip(COMMAND_FIELDS, plant.params.limits.lower(), plant.params.limits.upper()):
         values[f"lower_{c}"], values[f"upper_{c}"] = lo, hi
     limits = pack(LIMITS, values)
-    args = (refs, dist, limits, *arrays, cm, cp, kept, np.zeros(12), np.zeros(4), np.zeros(4), np.zeros(dist.shape[1]))
-    args += tuple(a for _, mem, par in (*sensors, *actuators, *events) for a in (mem, par))
+    args = (refs, dist, limits, *arrays, cm, cp, kept, np.zeros(12), np.zeros(4), np.zeros(4), np.zeros(dist.shape[1]))  # x, ua, uc, dz
+    args += tuple(np.zeros(int(port.size)) for port in added_ports())
+    args += tuple(a for slot in SLOTS for _, mem, par in groups[slot.field] for a in (mem, par))
     acc = None
     if metrics_tap is not None:
         from quadctl.flight.tap import new_accumulator
@@ -363,12 +365,14 @@ class Explanation:
     compiled: bool  # the control step is compiled
     whole_flight: bool  # the physics too: the whole flight is one compiled call
     source: str  # the generated step (and loop) as numba compiles it
+    slots: tuple[tuple[str, str, str, str, int], ...] = ()  # (slot, phase, port, its meaning, parts in it): quadctl.flight.step.SLOTS
 
     def text(self) -> str:
         width = max(len(slot) for slot, *_ in self.parts)
         lines = [f"  {slot:<{width}}  {'compiled' if ok else 'Python  '}  {part}" + (f"  ({why})" if why else "") for slot, part, ok, why in self.parts]
+        slots = [f"  {kind:<12} {phase:<8} {port:<16} {count} part{'' if count == 1 else 's'}  ({meaning})" for kind, phase, port, meaning, count in self.slots]
         loop = "one compiled call (physics included)" if self.whole_flight else ("a compiled step in a Python loop" if self.compiled else "Python")
-        return "\n".join(["parts:", *lines, f"loop: {loop}", "", "emitted source:", self.source])
+        return "\n".join(["parts:", *lines, f"loop: {loop}", "", "slots (their ports, the parts that fill them):", *slots, "", "emitted source:", self.source])
 
 
 def explain_parts(*, plant: Plant, controller: Controller, sensors: Sequence[tuple[Stage, Any, Any]], actuators: Sequence[tuple[Stage, Any, Any]],
@@ -387,15 +391,18 @@ def explain_parts(*, plant: Plant, controller: Controller, sensors: Sequence[tup
     why = []
     _, _, _, _, _, ctrl_compiled = _controller_part(controller, np.zeros((1, 8)), np.arange(len(controller.signal_spec), dtype=np.int64), why)
     add("controller", controller.name or type(controller).__name__, why)
-    for kind, group in (("sensor", sensors), ("actuator", actuators), ("environment", events)):
-        for stage, _, _ in group:
+    groups = {"sensors": sensors, "actuators": actuators, "events": events}
+    for slot in SLOTS:
+        for stage, _, _ in groups[slot.field]:
             why = []
             _stage_part(stage, why)
-            add(f"{kind} stage", stage.describe(), why)
-    shape = StepShape(len(sensors), len(actuators), len(arrays), ctrl_compiled, len(events), samplers=_sampler_parts(sensors, why_all)[0])
+            add(f"{slot.kind} stage", stage.describe(), why)
+    shape = StepShape(plant_arrays=len(arrays), compiled_controller=ctrl_compiled, samplers=_sampler_parts(sensors, why_all)[0],
+                      **{slot.field: len(groups[slot.field]) for slot in SLOTS})  # fmt: skip
     compiled, whole = not why_all, not why_all and physics is not None
     source = step_source(shape) + ("\n\n" + loop_source(shape, inline_step=True) if whole else "")
-    return Explanation(tuple(rows), compiled, whole, source)
+    slots = tuple((slot.kind, slot.phase, slot.port.label, slot.port.meaning, len(groups[slot.field])) for slot in SLOTS)
+    return Explanation(tuple(rows), compiled, whole, source, slots)
 
 
 __all__ = [

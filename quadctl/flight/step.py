@@ -36,29 +36,98 @@ _PLANT_PARTS = ("measure", "actuate", "disturb", "applied")
 
 @dataclass(frozen=True)
 class StepShape:
-    """What the source of a step depends on: the number of stages and plant arrays, and whether the
-    controller is compiled (a kernel on arrays) or a Python ``update``."""
+    """What the source of a step depends on: the number of parts in each slot (:data:`SLOTS`) and of
+    plant arrays, and whether the controller is compiled (a kernel on arrays) or a Python ``update``."""
 
-    sensors: int
-    actuators: int
     plant_arrays: int
     compiled_controller: bool
+    sensors: int = 0  # the parts of each slot (SLOTS, by its field)
+    actuators: int = 0
     events: int = 0  # environment stages that act in the step (pushes by event): they add to the row dz
     metrics: bool = False  # the record keeps fewer steps: the loop accumulates the metrics from every step (quadctl.flight.tap)
     samplers: tuple[int, ...] = ()  # the sensor stages (by index) that sample after every physics step (an IMU at its own rate)
 
 
+@dataclass(frozen=True)
+class Port:
+    """A named array of the step that a slot's parts change in place: ``size``, the number of its
+    values as the step's source writes it (a number, or an expression of the flight's arrays)."""
+
+    name: str
+    size: str
+    meaning: str
+    values: str = ""  # how many values, as said to a reader (default: size)
+
+    @property
+    def label(self) -> str:
+        return f"{self.name}[{self.values or self.size}]"
+
+
+@dataclass(frozen=True)
+class Slot:
+    """A place in the control step where a group of parts runs, declared as data: the template reads
+    these declarations, so a new slot is a new entry (and its count in :class:`StepShape` and its parts
+    in :class:`StepParts`, both named ``field``), not an edit of the step's source.
+
+    The slot runs in ``phase`` ("measure": on the true state, after its check, before the controller;
+    "command": on the controller's command, before the clamp; "disturb": on each physics step's
+    disturbance row, before the plant takes it). With parts, it copies the value flowing through its
+    phase into its :class:`Port` ``port``, calls each part i as
+    ``{name}{i}({arrays}m{i}, {arrays}p{i}, {reads}, {port})`` (the part's own memory and parameters,
+    then what it reads of the step), and hands the port on: to the next slot of the phase, then to the
+    phase's consumer (the controller, the clamp, the plant). ``record``: the :data:`LIMITS` entry where
+    the port is kept in the record's row, if it is."""
+
+    kind: str  # the stage kind whose stages fill the slot (quadctl.stages.base.KINDS)
+    field: str
+    name: str
+    arrays: str
+    port: Port
+    reads: str
+    phase: str
+    record: str | None = None
+
+
+#: The step's slots, in the order their parts' arrays follow the step's own arguments.
+SLOTS = (
+    Slot("sensor", "sensors", "sensor", "s", Port("x", "12", "the measured state, what the controller reads"), "k, t", "measure", "measured_at"),
+    Slot("actuator", "actuators", "actuator", "a", Port("ua", "4", "the command the plant is given, before the clamp"), "k, t", "command"),
+    Slot("environment", "events", "event", "e", Port("dz", "dz.shape[0]", "the disturbance row the plant takes", "6 or 12"), "k, t, s", "disturb"),
+)  # fmt: skip
+PHASES = ("measure", "command", "disturb")
+
+
 def _stage_args(shape: StepShape) -> list[str]:
-    return ([f"sm{i}, sp{i}" for i in range(shape.sensors)] + [f"am{i}, ap{i}" for i in range(shape.actuators)]
-            + [f"em{i}, ep{i}" for i in range(shape.events)])  # fmt: skip
+    return [f"{slot.arrays}m{i}, {slot.arrays}p{i}" for slot in SLOTS for i in range(getattr(shape, slot.field))]
+
+
+def _fills(shape: StepShape, phase: str) -> bool:
+    """Some slot of ``phase`` has parts in ``shape``."""
+    return any(getattr(shape, slot.field) for slot in SLOTS if slot.phase == phase)
+
+
+def _phase_lines(shape: StepShape, phase: str, value: str, indent: str = "") -> tuple[list[str], str]:
+    """(the lines of ``phase``'s slots on the step's ``value``, what flows out of them): each slot
+    with parts copies what flows in into its port, runs its parts on it and passes it on (:class:`Slot`)."""
+    lines: list[str] = []
+    for slot in SLOTS:
+        count = getattr(shape, slot.field)
+        if slot.phase != phase or not count:
+            continue
+        port = slot.port
+        lines += [f"for i in range({port.size}):", f"    {port.name}[i] = {value}[i]"]
+        lines += [f"{slot.name}{i}({slot.arrays}m{i}, {slot.arrays}p{i}, {slot.reads}, {port.name})" for i in range(count)]
+        if slot.record is not None:
+            lines += [f"at = int(limits[{getattr(LIMITS, slot.record)}])", f"for i in range({port.size}):", f"    row[at + i] = {port.name}[i]"]
+        value = port.name
+    return [indent + line for line in lines], value
 
 
 def _disturb_lines(shape: StepShape, row: str, indent: str) -> list[str]:
-    """Hand the plant disturbance row ``row``; with event stages, a copy they add to first (true state s)."""
-    if not shape.events:
-        return [f"{indent}disturb(pa, {row})"]
-    return [f"{indent}for i in range(dz.shape[0]):", f"{indent}    dz[i] = {row}[i]",
-            *(f"{indent}event{i}(em{i}, ep{i}, k, t, s, dz)" for i in range(shape.events)), f"{indent}disturb(pa, dz)"]  # fmt: skip
+    """Hand the plant disturbance row ``row``, through the disturb phase's slots (the event stages add
+    to a copy of it, reading the true state s)."""
+    lines, value = _phase_lines(shape, "disturb", row, indent)
+    return [*lines, f"{indent}disturb(pa, {value})"]
 
 
 def step_source(shape: StepShape, *, decorate: str = "") -> str:
@@ -95,17 +164,13 @@ def _observe_lines(shape: StepShape, fail: str) -> list[str]:
         "if code != 0:",
         "    " + fail.format("code"),
     ]
-    if shape.sensors:
-        lines += ["for i in range(12):", "    x[i] = s[i]"]
-        lines += [f"sensor{i}(sm{i}, sp{i}, k, t, x)" for i in range(shape.sensors)]
-        lines += [f"at = int(limits[{L.measured_at}])", "for i in range(12):", "    row[at + i] = x[i]"]
-    return lines
+    return lines + _phase_lines(shape, "measure", "s")[0]
 
 
 def _control_lines(shape: StepShape) -> list[str]:
     """The controller's slot: the measurement in, the command ``u`` (the row's) and the kept signals out."""
     L = LIMITS
-    measured = "x" if shape.sensors else "s"
+    measured = _phase_lines(shape, "measure", "s")[1]
     lines = [f"u = row[{COMMAND_AT}:{COMMAND_AT + 4}]"]
     if shape.compiled_controller:
         lines += [
@@ -123,11 +188,7 @@ def _act_lines(shape: StepShape, fail: str) -> list[str]:
     """The step after the controller's slot: the actuator stages on a copy of the command ``u``, the
     clamp to the vehicle's limits (eq. (76)), the command and the first disturbance row to the plant."""
     L = LIMITS
-    command = "ua" if shape.actuators else "u"
-    lines: list[str] = []
-    if shape.actuators:
-        lines += ["for i in range(4):", "    ua[i] = u[i]"]
-        lines += [f"actuator{i}(am{i}, ap{i}, k, t, ua)" for i in range(shape.actuators)]
+    lines, command = _phase_lines(shape, "command", "u")
     lines += [
         f"channel = clamp_command({command}, limits[{L.lower_u1}:{L.lower_u1 + 4}], limits[{L.upper_u1}:{L.upper_u1 + 4}], uc)",
         "if channel != 0:",
@@ -149,7 +210,7 @@ def _physics_lines(shape: StepShape, indent: str, fail: str) -> list[str]:
         f"    {failed}",
         *_sample_lines(shape, "k * substeps", ""),
         "for j in range(k * substeps + 1, (k + 1) * substeps):  # empty unless control_dt > physics_dt",
-        *([f"    s = row[{STATE_AT}:{STATE_AT + 12}]", f"    t = k * limits[{LIMITS.control_dt}]"] if shape.events else []),
+        *([f"    s = row[{STATE_AT}:{STATE_AT + 12}]", f"    t = k * limits[{LIMITS.control_dt}]"] if _fills(shape, "disturb") else []),
         *_disturb_lines(shape, "dist[j]", "    "),
         "    code = physics(pa, physics_arg)",
         "    if code != 0:",
@@ -205,7 +266,7 @@ def compiled_steps(parts: StepParts) -> tuple[Any, bool]:
     """(flight_steps, new): :func:`steps_source` compiled with numba for this combination of kernels,
     as :func:`compiled_step` builds the loop (once per process; from the disk cache when every
     kernel is importable by name). ``parts.physics`` must be a kernel."""
-    key = ("steps", parts.shape, *(getattr(parts, n) for n in (*_PLANT_PARTS, "physics")), parts.sensors, parts.actuators, parts.events, parts.samplers)
+    key = ("steps", parts.shape, *(getattr(parts, n) for n in (*_PLANT_PARTS, "physics")), *(getattr(parts, slot.field) for slot in SLOTS), parts.samplers)
     with _COMPILING:
         built = _COMPILED.get(key)
         if built is not None:
@@ -237,7 +298,19 @@ STOP_EVERY = 512  # control steps between two looks at the stop flag (a power of
 def _step_args(shape: StepShape) -> list[str]:
     pa = [f"pa{i}" for i in range(shape.plant_arrays)]
     metrics = ["acc", "tap"] if shape.metrics else []
-    return ["k", "row", "refs", "dist", "limits", *pa, "cm", "cp", "signal_index", "x", "ua", "uc", "dz", *_stage_args(shape), *metrics]
+    return ["k", "row", "refs", "dist", "limits", *pa, "cm", "cp", "signal_index", *_OWN_ARRAYS, *(p.name for p in added_ports()), *_stage_args(shape),
+            *metrics]  # fmt: skip
+
+
+#: The step's own arrays, bound by :func:`quadctl.flight.loop.bind_pipeline`: the built-in slots' ports
+#: (x, ua, dz) and the clamped command (uc).
+_OWN_ARRAYS = ("x", "ua", "uc", "dz")
+
+
+def added_ports() -> list[Port]:
+    """The ports of slots declared beyond the built-in ones: each is an argument of the step after its
+    own arrays, an array of ``int(port.size)`` zeros that the binding makes."""
+    return [slot.port for slot in SLOTS if slot.port.name not in _OWN_ARRAYS]
 
 
 def _sample_lines(shape: StepShape, physics_step: str, indent: str) -> list[str]:
@@ -302,9 +375,9 @@ class StepParts:
     applied: Any
     controller: Any
     signals: Any  # Python controllers only
-    sensors: tuple[Any, ...]
-    actuators: tuple[Any, ...]
-    physics: Any  # the plant's physics kernel, or its step() as Python (then the loop runs as Python)
+    physics: Any = None  # the plant's physics kernel, or its step() as Python (then the loop runs as Python)
+    sensors: tuple[Any, ...] = ()  # the parts of each slot (SLOTS, by its field)
+    actuators: tuple[Any, ...] = ()
     events: tuple[Any, ...] = ()
     samplers: tuple[Any, ...] = ()  # the sample kernels (or methods) of shape.samplers' stages
 
@@ -314,9 +387,8 @@ class StepParts:
             ns["controller"] = self.controller
         if self.signals is not None:
             ns["signals"] = self.signals
-        ns.update({f"sensor{i}": f for i, f in enumerate(self.sensors)})
-        ns.update({f"actuator{i}": f for i, f in enumerate(self.actuators)})
-        ns.update({f"event{i}": f for i, f in enumerate(self.events)})
+        for slot in SLOTS:
+            ns.update({f"{slot.name}{i}": f for i, f in enumerate(getattr(self, slot.field))})
         ns.update({f"sample{i}": f for i, f in enumerate(self.samplers)})
         ns.update(_SUPPORT)
         if self.shape.metrics:
@@ -354,9 +426,7 @@ def compiled_step(parts: StepParts) -> tuple[Any, Any | None, bool]:
         parts.shape,
         *(getattr(parts, n) for n in (*_PLANT_PARTS, "physics")),
         parts.controller,
-        parts.sensors,
-        parts.actuators,
-        parts.events,
+        *(getattr(parts, slot.field) for slot in SLOTS),
         parts.samplers,
     )
     built = _COMPILED.get(key)
@@ -485,6 +555,10 @@ def _cached_source(body: str, bindings: dict[str, Any], imports: dict[str, tuple
 
 __all__ = [
     "StepShape",
+    "Slot",
+    "Port",
+    "SLOTS",
+    "added_ports",
     "StepParts",
     "step_source",
     "loop_source",

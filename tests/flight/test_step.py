@@ -12,7 +12,7 @@ import pytest
 from quadctl.controllers import BUILTIN_CONTROLLERS, Controller, make_controller
 from quadctl.controllers.double_loop import SIGNALS_START
 from quadctl.errors import ConfigError
-from quadctl.flight.record import RECORD, divergence_code
+from quadctl.flight.record import LIMITS, MEASURED_AT, RECORD, divergence_code
 from quadctl.flight.step import StepShape, loop_source, step_source
 from quadctl.layout import index_layout, names_of
 from quadctl.plant import PLANTS, MujocoPlant, register_plant
@@ -232,6 +232,63 @@ def test_the_step_source_is_one_order_of_operations():
     loop = loop_source(shape)  # then the physics step(s), then what they applied, into the same row
     assert loop.index("control_step(") < loop.index("physics(") < loop.index("applied(pa, row[")
     assert "applied(" not in src and "record" not in src  # the step sees its row only
+
+
+def test_a_new_slot_is_a_declaration(monkeypatch):
+    """An estimator between the sensors and the controller, declared as a slot (its port, phase and
+    call) with its count and parts fields, and nothing else: the step's source runs it after the
+    sensor stages on their measurement, the controller reads its port, and the record keeps the
+    sensors' measurement (the slot keeps none)."""
+    import dataclasses
+
+    from quadctl.flight import step as flight_step
+
+    slot = flight_step.Slot("estimator", "estimators", "estimator", "q", flight_step.Port("xe", "12", "the estimated state"), "k, t", "measure")
+    monkeypatch.setattr(flight_step, "SLOTS", (*flight_step.SLOTS[:1], slot, *flight_step.SLOTS[1:]))
+
+    @dataclasses.dataclass(frozen=True)
+    class Shape(StepShape):
+        estimators: int = 0
+
+    @dataclasses.dataclass(frozen=True)
+    class Parts(flight_step.StepParts):
+        estimators: tuple = ()
+
+    shape = Shape(plant_arrays=1, compiled_controller=False, sensors=1, estimators=1)
+    src = step_source(shape)
+    order = ["sensor0(sm0, sp0, k, t, x)", "row[at + i] = x[i]", "xe[i] = x[i]", "estimator0(qm0, qp0, k, t, xe)", "controller(k, t, xe, u)"]
+    assert [src.index(line) for line in order] == sorted(src.index(line) for line in order)
+    seen = {}
+
+    def sensor(mem, par, k, t, x):
+        x[0] += 1.0  # the measurement: true x + 1
+
+    def estimator(mem, par, k, t, xe):
+        xe[0] *= 10.0  # the estimate of it
+
+    def controller(k, t, x, u):
+        seen["x"] = float(x[0])
+        u[:] = (15.0, 0.0, 0.0, 0.0)
+
+    def measure(pa, s):
+        s[:] = 0.5
+
+    nothing = lambda *args: None  # noqa: E731
+    parts = Parts(shape, measure, nothing, nothing, nothing, controller, nothing, sensors=(sensor,), estimators=(estimator,))
+    step = flight_step.python_step(parts)
+    limits = np.zeros(len(LIMITS))
+    limits[[LIMITS.max_position_error, LIMITS.max_tilt, LIMITS.substeps]] = (10.0, 10.0, 1.0)
+    limits[LIMITS.measured_at] = MEASURED_AT
+    limits[LIMITS.signals_at] = MEASURED_AT + 12
+    limits[LIMITS.upper_u1 : LIMITS.upper_u1 + 4] = 100.0
+    limits[LIMITS.lower_u1 : LIMITS.lower_u1 + 4] = -100.0
+    row = np.zeros(MEASURED_AT + 12)
+    z4, z12 = np.zeros(4), np.zeros(12)
+    refs, dist = np.full((1, 12), 0.5), np.zeros((1, 6))
+    args = (0, row, refs, dist, limits, np.zeros(1), z4, z4, np.zeros(0, dtype=np.int64), z12, np.zeros(4), np.zeros(4), np.zeros(6), np.zeros(12))
+    assert step(*args, None, None, None, None) == 0
+    assert seen["x"] == (0.5 + 1.0) * 10.0  # the controller read the estimator's port, fed by the sensors'
+    assert row[MEASURED_AT] == 1.5  # the record keeps the sensors' measurement
 
 
 @njit(cache=True)
