@@ -316,7 +316,7 @@ class Flight:
             if callable(getattr(st, "report", None)):
                 estimation.update({"estimator": st.describe(), **st.report(mem, par, m, record[:, STATE_AT : STATE_AT + 12], every)})
         sensor_noise, faults, vehicle, nominal = spec.sensor_noise, spec.faults, self.vehicle, self.nominal
-        all_signals = self.controller.signal_spec if signal_count else ()
+        all_signals = self.controller.signal_spec if loop.get("stepped") is not True else ()  # a stepped flight's commands are the caller's
         # The result's arrays are views of the record and of the flight's inputs: one copy of each number.
         return FlightResult(
             controller=controller,
@@ -357,7 +357,7 @@ class Flight:
                 **extra,
                 **(
                     {"signals_not_kept": [[s.name, s.role] for i, s in enumerate(all_signals) if i not in set(kept.tolist())]}
-                    if signal_count and len(kept) < len(all_signals)
+                    if len(kept) < len(all_signals)
                     else {}
                 ),  # fmt: skip
                 "memory_bytes": self.memory_bytes,

@@ -338,7 +338,12 @@ class Executor:
                         meanwhile()
                     meanwhile = None
                 self.stop.check()
-                finished, _ = wait(running, timeout=POLL_S, return_when=FIRST_COMPLETED)
+                # deferred: concurrent.futures.wait takes every future's lock in a loop, and an interrupt
+                # raised between two of them leaves the first held, so the pool's manager thread blocks
+                # on it for ever when it cancels them and the process hangs at exit. The signal is acted
+                # on when the wait returns (within POLL_S).
+                with self.stop.deferred():
+                    finished, _ = wait(running, timeout=POLL_S, return_when=FIRST_COMPLETED)
                 for future in sorted(finished, key=lambda f: running[f][0]):  # same-moment finishes in item order
                     try:
                         results, seconds = future.result()
