@@ -112,26 +112,25 @@ ADDRESS_SLOTS = ("model", "data", "pose", "twist", "wrench", "ctrl", "force", "w
 _MODEL, _DATA, _POSE, _TWIST, _WRENCH, _CTRL, _FORCE, _WARN = range(len(ADDRESS_SLOTS))
 
 
-@intrinsic
-def _float64_at(typingctx, address):  # noqa: ANN001 - numba's intrinsic signature
-    """The float64 pointer at an integer address (an array of MjData, read and written in place)."""
-    sig = types.CPointer(types.float64)(types.int64)
+def _pointer_at(item: types.Type, what: str):  # noqa: ANN202 - a numba intrinsic
+    """A numba intrinsic: the ``item`` pointer at an integer address (``what`` it reaches)."""
 
-    def codegen(context, builder, signature, args):  # noqa: ANN001
-        return builder.inttoptr(args[0], context.get_value_type(types.CPointer(types.float64)))
+    @intrinsic
+    def pointer_at(typingctx, address):  # noqa: ANN001 - numba's intrinsic signature
+        sig = types.CPointer(item)(types.int64)
 
-    return sig, codegen
+        def codegen(context, builder, signature, args):  # noqa: ANN001
+            return builder.inttoptr(args[0], context.get_value_type(types.CPointer(item)))
+
+        return sig, codegen
+
+    pointer_at.__doc__ = f"The {item} pointer at an integer address ({what})."
+    return pointer_at
 
 
-@intrinsic
-def _int32_at(typingctx, address):  # noqa: ANN001 - numba's intrinsic signature
-    """The int32 pointer at an integer address (MjData's warning counters)."""
-    sig = types.CPointer(types.int32)(types.int64)
-
-    def codegen(context, builder, signature, args):  # noqa: ANN001
-        return builder.inttoptr(args[0], context.get_value_type(types.CPointer(types.int32)))
-
-    return sig, codegen
+_float64_at = _pointer_at(types.float64, "an array of MjData, read and written in place")
+_int32_at = _pointer_at(types.int32, "MjData's warning counters")
+_uint8_at = _pointer_at(types.uint8, "a shared model's arrays, quadctl.env.vector.SharedModel")
 
 
 @intrinsic
@@ -152,17 +151,6 @@ def _call_at(typingctx, function, model, data):  # noqa: ANN001 - numba's intrin
 
 #: The address of MuJoCo's ``mj_step`` in its shared library (0 where it was not found), for :func:`mujoco_substeps`.
 MJ_STEP_ADDRESS = ctypes.cast(MJ_STEP, ctypes.c_void_p).value if MJ_STEP is not None else 0
-
-
-@intrinsic
-def _uint8_at(typingctx, address):  # noqa: ANN001 - numba's intrinsic signature
-    """The byte pointer at an integer address (a shared model's arrays, :class:`quadctl.env.vector.SharedModel`)."""
-    sig = types.CPointer(types.uint8)(types.int64)
-
-    def codegen(context, builder, signature, args):  # noqa: ANN001
-        return builder.inttoptr(args[0], context.get_value_type(types.CPointer(types.uint8)))
-
-    return sig, codegen
 
 
 def mujoco_addresses(model: mujoco.MjModel, data: mujoco.MjData, pose: np.ndarray, twist: np.ndarray, wrench: np.ndarray) -> np.ndarray:
