@@ -100,11 +100,11 @@ def test_a_threads_sweep_and_the_environment_need_no_extra_but_their_own(tmp_pat
 
 @pytest.mark.system  # a fresh interpreter without the packages
 def test_the_main_job_needs_no_extra(tmp_path):
-    """The reproduction (one scenario and timing here: the same code path as `quadctl reproduce`) flies,
-    writes its tables, figures and recordings with every extra's packages missing."""
+    """The reproduction (one scenario and timing here, flights cut at 6 s: the same code path as
+    `quadctl reproduce`) flies, writes its tables, figures and recordings with every extra's packages missing."""
     code = (
         "from quadctl.reproduce import write_reproduction\n"
-        "write_reproduction('out', videos=False, scenarios=('1',), timings=('zoh',), starts=('origin',), processes=1, members=2)\n"
+        "write_reproduction('out', videos=False, scenarios=('1',), timings=('zoh',), starts=('origin',), processes=1, members=2, duration=6.0)\n"
         "print(sorted(m for m in ('optuna', 'dask', 'distributed', 'pandas', 'gymnasium') if sys.modules.get(m)))"
     )
     proc = without(["optuna", "dask", "distributed", "pandas", "gymnasium"], code, tmp_path)

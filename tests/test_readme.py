@@ -38,10 +38,10 @@ SETUP = {
     "python -m pip install -e '.[test]' && python -m pytest -q": "installs into the test's environment and runs this suite (.ci/run runs it verbatim)",
 }
 
-#: documented command -> the command run: only a duration, a sample count or a budget changes.
+#: documented command -> the command run: only a duration, a sample count (flights, frames a second) or a budget changes.
 SHORTER = {
-    # a 70 s flight's video is 2,100 frames of software rendering: 3 s of it
-    "quadctl fly --scenario 2 --rerun flight.rrd --video flight.mp4": "quadctl fly --scenario 2 --rerun flight.rrd --video flight.mp4 --duration 3",
+    # a 70 s flight's video is 2,100 frames of software rendering: 3 s of it at 10 frames a second
+    "quadctl fly --scenario 2 --rerun flight.rrd --video flight.mp4": "quadctl fly --scenario 2 --rerun flight.rrd --video flight.mp4 --duration 3 --fps 10",
     # 20 samples x 5 controllers: 2 samples each
     "quadctl montecarlo --controllers all --scenario 2 --runs 20 --seed 7 --out results/montecarlo/s2":
         "quadctl montecarlo --controllers all --scenario 2 --runs 2 --seed 7 --out results/montecarlo/s2 --no-plots",

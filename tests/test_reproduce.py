@@ -38,6 +38,7 @@ def test_tables_carry_both_laws_both_readings_the_run_and_ensemble_cells(short_r
     rep, path = short_run
     md = path.read_text()
     assert md == rep.markdown and "nan" not in md
+    assert sorted(p.name for p in path.parent.iterdir()) == ["ensemble.csv", "tables.md"]  # no figures, recordings or videos
     assert rep.members == 16
     # the run: date and versions once; the notes once, not under every table
     import mujoco

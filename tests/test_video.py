@@ -304,7 +304,9 @@ def test_cli_video_options_checked_before_flying(tmp_path, capsys, monkeypatch, 
 
 
 def test_quick_reproduction_writes_recordings_and_videos(reader, tmp_path):
-    """Per scenario (scenario 2 here): NDOB-AFNTSM's .rrd and .mp4, and one .rrd with every registered method (tiny draft videos)."""
+    """Per scenario (scenario 2 here): NDOB-AFNTSM's .rrd and .mp4, and one .rrd with every registered method
+    (tiny draft videos; flights cut at 6 s, which keeps the every-method recording small enough for
+    `rerun rrd verify` to read in seconds). A reproduction without media: tests/test_reproduce.py."""
     import shutil
     import subprocess
     import sys
@@ -315,22 +317,21 @@ def test_quick_reproduction_writes_recordings_and_videos(reader, tmp_path):
     from quadctl.reproduce import write_reproduction
 
     tiny = {"fps": 1, "width": 64, "height": 48, "draft": True}
+    seconds = 6
     # the recordings and videos are of member 0 of each cell: two members exercise the ensembles' path
-    write_reproduction(tmp_path, figures=False, scenarios=("2",), timings=("zoh",), starts=("origin",), processes=2, video_options=tiny, members=2)
+    write_reproduction(
+        tmp_path, figures=False, scenarios=("2",), timings=("zoh",), starts=("origin",), processes=2, video_options=tiny, members=2, duration=seconds
+    )
     names = sorted(p.name for p in tmp_path.iterdir())
     assert names == ["ensemble.csv"] + [f"scenario2_{kind}" for kind in ("all_methods.rrd", "ndob-afntsm.mp4", "ndob-afntsm.rrd")] + ["tables.md"]
-    for scenario, seconds in (("2", 70),):
-        check_video(reader(tmp_path / f"scenario{scenario}_ndob-afntsm.mp4"), seconds, 64, 48)  # 1 frame per second
-        everyone = tmp_path / f"scenario{scenario}_all_methods.rrd"
-        rerun_cli = Path(sys.executable).with_name("rerun")
-        rerun_cli = str(rerun_cli) if rerun_cli.exists() else shutil.which("rerun") or pytest.skip("no rerun CLI")
-        proc = subprocess.run([rerun_cli, "rrd", "verify", str(everyone)], capture_output=True, text=True, timeout=120)
-        assert proc.returncode == 0, proc.stderr[-2000:]
-        labels = {c.entity_path.split("/")[2] for c in RrdReader(everyone).stream() if c.entity_path.startswith("/flights/")}
-        assert labels == set(controller_names()) and len(labels) >= 5
-    with_only = tmp_path / "no_media"
-    write_reproduction(with_only, figures=False, recordings=False, videos=False, scenarios=("1",), timings=("zoh",), starts=("origin",), processes=2, members=2)
-    assert sorted(p.name for p in with_only.iterdir()) == ["ensemble.csv", "tables.md"]
+    check_video(reader(tmp_path / "scenario2_ndob-afntsm.mp4"), seconds, 64, 48)  # 1 frame per second
+    everyone = tmp_path / "scenario2_all_methods.rrd"
+    rerun_cli = Path(sys.executable).with_name("rerun")
+    rerun_cli = str(rerun_cli) if rerun_cli.exists() else shutil.which("rerun") or pytest.skip("no rerun CLI")
+    proc = subprocess.run([rerun_cli, "rrd", "verify", str(everyone)], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    labels = {c.entity_path.split("/")[2] for c in RrdReader(everyone).stream() if c.entity_path.startswith("/flights/")}
+    assert labels == set(controller_names()) and len(labels) >= 5
 
 
 def test_backend_choice_is_recorded():

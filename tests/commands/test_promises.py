@@ -327,8 +327,10 @@ def test_signals_early_in_a_command_are_one_line_not_a_traceback(sig):
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     for delay in (1.5, 2.5, 3.5, 4.5):  # after Python's own start-up (a signal there is the interpreter's, not ours)
         proc = subprocess.Popen([sys.executable, "-m", "quadctl", "fly", "--duration", "3"], env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-        time.sleep(delay)
-        proc.send_signal(sig)
+        try:
+            proc.wait(timeout=delay)  # it finished first: no signal to send
+        except subprocess.TimeoutExpired:
+            proc.send_signal(sig)
         out, err = proc.communicate(timeout=60)
         if proc.returncode == 0:  # it finished first
             continue
