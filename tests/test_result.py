@@ -143,3 +143,9 @@ def test_actuator_limits_come_from_the_flown_vehicle_then_the_nominal_then_the_d
     r.info["vehicle"] = {"limits": {"thrust_max": 20.0}}  # damaged: falls back to the nominal vehicle
     r.info["nominal"] = {"limits": {"thrust_min": 0.0, "thrust_max": 22.0, "torque_max": [1.0, 1.0, 0.5]}}
     assert r.actuator_limits() == ActuatorLimits(0.0, 22.0, (1.0, 1.0, 0.5))
+
+
+def test_the_loader_says_is_a_directory_not_does_not_exist(tmp_path):
+    with pytest.raises(ConfigError, match="is a directory") as info:
+        FlightResult.load(tmp_path)
+    assert "does not exist" not in str(info.value)

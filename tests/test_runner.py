@@ -177,7 +177,7 @@ def test_every_controller_tracks_a_one_metre_step(controller, plant):
 
 
 # --- plants agree under the continuous compensator (docs/paper-notes.md #8) ----------------
-# Flights cut after the saturations that used to branch (scenario 1: the jump of x'_d at 2 pi; scenario
+# Flights cut after the events where a saturation switches (scenario 1: the jump of x'_d at 2 pi; scenario
 # 2: the x saturation ending at 10.13 s and the stage change at 40 s). At `fast` (controller and physics
 # at 0.0009 s) MuJoCo's xfrc path and the Newton-Euler rigid body fly the same ESI to 4 digits and eq. (6)
 # within 3 % (measured 1.8 %; its yaw kinematics differ: the replay test below); at `zoh` (0.009 s) the yaw loop's

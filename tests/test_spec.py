@@ -168,3 +168,50 @@ def test_a_spec_is_frozen_and_replace_checks_again():
         spec.seed = 3  # type: ignore[misc]
     assert "seed must be an integer" in _refusal(lambda: spec.replace(seed=-2))
     assert spec.replace(seed=2).seed == 2
+
+
+def test_env_and_view_refuse_what_fly_refuses():
+    import quadctl.env as env
+
+    for kwargs, parameter in ((dict(physics_dt=1e-12), "physics_dt"), (dict(seed=-1), "seed"), (dict(seed=2**70), "seed"),
+                              (dict(physics_dt=10.0), "physics_dt"), (dict(inertia_variation="0.3"), "inertia_variation"),
+                              (dict(start_offset="abcdef"), "start_offset")):  # fmt: skip
+        with pytest.raises(ConfigError, match=parameter):
+            env.load(**kwargs)
+
+
+def test_view_bounds_come_before_the_display(monkeypatch, capsys):
+    monkeypatch.setenv("DISPLAY", ":99")  # a display said to be there: the bound is still the first line
+    for argv, fragment in (
+        (["view", "--physics-dt", "1e-9"], "physics_dt must be in [1e-06, 0.1] s, got 1e-09"),
+        (["view", "--seed", "-5"], "seed must be an integer"),
+    ):
+        assert main(argv) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and err[0].startswith("quadctl: error: ") and fragment in err[0], err
+
+
+def test_disturbance_scale_bound_holds_for_env_load_and_a_sweep_range():
+    import quadctl.env as env
+    from quadctl.montecarlo import Perturbations, run_montecarlo
+
+    with pytest.raises(ConfigError, match=r"disturbance_scale must be <= 1\.25e\+06 here"):
+        env.load("1", disturbance_scale=1e308)
+    with pytest.raises(ConfigError, match=r"disturbance_scale must be <= 1\.21951e\+06 here .* reach 0\.82 m/s\^2"):
+        run_montecarlo("pid", "2", 2, 0, Perturbations(disturbance_scale=(1.0, 1e300)), scheduler="serial", progress=False)
+
+
+def test_disturbance_scale_at_the_bound_flies_and_the_peak_bounds_every_played_value():
+    from quadctl.bounds import MAX_DISTURBANCE
+    from quadctl.scenarios import get_scenario
+    from quadctl.spec import FlightSpec
+
+    for name in ("1", "2", "tuning"):
+        scenario = get_scenario(name)
+        t = np.arange(0.0, scenario.duration + 7.0, 1e-3)  # past the end: a time shift plays those pieces
+        played = np.abs(scenario.disturbances(t)).max()
+        assert played <= scenario.disturbance_peak and played > 0.99 * scenario.disturbance_peak
+        scale = MAX_DISTURBANCE / scenario.disturbance_peak
+        assert FlightSpec(scenario=name, disturbance_scale=scale).disturbance_scale == scale
+        with pytest.raises(ConfigError, match="disturbance_scale"):
+            FlightSpec(scenario=name, disturbance_scale=np.nextafter(scale, np.inf))

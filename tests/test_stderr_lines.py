@@ -1,6 +1,6 @@
-"""Every line on stderr is quadctl's own: the texts of MuJoCo, numpy, GLFW and dask that reached the
-terminal raw on hostile input (reliability round 3, "stray stderr lines"), one test each, named after
-it. The streams are captured at the file descriptors (capfd), where C libraries write."""
+"""Every line on stderr is quadctl's own: the texts MuJoCo, numpy, scipy, GLFW and dask write to the
+terminal on hostile input stay off it, one test per library's text, named after it. The streams are
+captured at the file descriptors (capfd), where C libraries write."""
 
 from __future__ import annotations
 
@@ -68,8 +68,8 @@ def one_line(argv: list[str], capfd) -> str:
 
 
 def test_numpy_overflow_warning_of_a_push_of_1e308_is_one_line(capfd):
-    """1e308 N m over J_xx = 0.02 kg m^2 overflows in the push's division: numpy warned twice on
-    stderr and the flight flew an infinite disturbance into MuJoCo's reset."""
+    """1e308 N m over J_xx = 0.02 kg m^2 overflows in the push's division, where numpy warns twice on
+    stderr; flown, the infinite disturbance would reach MuJoCo's reset."""
     line = one_line(["fly", "--duration", "3", "--no-progress", "--stage", "push:torque=[1e308,0,0],start=0,duration=1"], capfd)
     assert "'s disturbance at t = 0.000 s must be finite (its accelerations: force / mass, torque / inertia), got inf" in line
 
@@ -86,8 +86,8 @@ def test_numpy_overflow_warning_of_a_push_of_1e308_in_the_environment_is_one_err
 
 @pytest.mark.parametrize("airspeed", ["1e300", "1e-300"])
 def test_numpy_and_scipy_warnings_of_a_dryden_airspeed_out_of_range_are_one_line(airspeed, tmp_path, capfd):
-    """1e300 m/s overflowed the shaping filters' discretisation (47 lines of RuntimeWarning),
-    1e-300 m/s made scipy's Lyapunov solver warn; both flew."""
+    """1e300 m/s overflows the shaping filters' discretisation (47 lines of numpy's RuntimeWarning),
+    1e-300 m/s makes scipy's Lyapunov solver warn: both are refused before the filters are made."""
     path = tmp_path / "turbulent.toml"
     path.write_text("duration = 4.0\ntransient = 1.0\n[[waypoint]]\nt = 0\nx = 0\ny = 0\nz = 1\n"
                     f'[wind.turbulence]\nairspeed = {airspeed}\naltitude = 2.0\nintensity = "severe"\n')  # fmt: skip
@@ -95,9 +95,9 @@ def test_numpy_and_scipy_warnings_of_a_dryden_airspeed_out_of_range_are_one_line
     assert "turbulent.toml:8: airspeed must be in [0.0001784, 2e+06] m/s at this altitude" in line and line.endswith(f"got {float(airspeed)!r}")
 
 
-def test_glfw_warning_before_views_error_is_gone(tmp_path):
-    """A display that is named but not there: pyGLFW printed its GLFWError warning (two lines) before
-    view's error; the error now quotes GLFW's reason in its one line. A process of its own: GLFW and
+def test_glfw_warning_of_a_missing_display_is_in_views_one_error_line(tmp_path):
+    """A display that is named but not there: pyGLFW warns with a GLFWError (two lines); view's one error
+    line quotes GLFW's reason instead. A process of its own: GLFW and
     dm_control's rendering backend are chosen once per process."""
     env = {k: v for k, v in os.environ.items() if k not in ("MUJOCO_GL", "PYOPENGL_PLATFORM", "WAYLAND_DISPLAY")}
     env["DISPLAY"] = ":9876"  # no X server answers there
@@ -107,9 +107,9 @@ def test_glfw_warning_before_views_error_is_gone(tmp_path):
     ], done.stderr
 
 
-def test_dask_port_8787_already_in_use_line_is_gone(tmp_path):
+def test_dask_port_8787_already_in_use_line_stays_off_stderr(tmp_path):
     """dask's scheduler starts its HTTP server at :8787 by default, dashboard or not: with the port taken
-    (another cluster, another user) it warned "Port 8787 is already in use" (three lines) and moved."""
+    (another cluster, another user) it warns "Port 8787 is already in use" (three lines) and moves."""
     pytest.importorskip("distributed")
     holder = socket.socket()
     try:

@@ -639,6 +639,70 @@ def test_api_wrong_shape_disturbances_are_config_errors():
         fly("pid", dataclasses.replace(SHORT, disturbance=(zero,) * 3))
 
 
+# --- messages that name what is wrong with what was typed ----------------------------------------------
+def test_stage_without_a_value_names_the_stage_option_not_set(no_flight, capsys):
+    line = run_error(["fly", "--stage", "sensor-noise:position", "--duration", "3"], capsys)
+    assert "--stage 'sensor-noise'" in line and "NAME:param=value" in line and "--set" not in line
+
+
+def test_video_avi_is_refused_before_the_flight(tmp_path, no_flight, capsys):
+    line = run_error(["fly", "--duration", "3", "--video", str(tmp_path / "x.avi")], capsys)
+    assert "--video must end in one of .mp4, .mkv, .mov" in line
+
+
+def test_over_long_save_name_is_refused_before_the_flight(tmp_path, no_flight, capsys):
+    line = run_error(["fly", "--duration", "3", "--save", str(tmp_path / ("f" * 260 + ".npz"))], capsys)
+    assert "--save" in line and "longer than its file system allows (255 bytes)" in line
+
+
+def test_save_name_at_the_file_system_limit_is_written(tmp_path, capsys):
+    target = tmp_path / ("f" * 251 + ".npz")  # 255 bytes: the temporary name beside it must fit too
+    assert main(["fly", "--duration", "3", "--save", str(target)]) == 0
+    assert len(FlightResult.load(target)) > 0 and [p.name for p in tmp_path.iterdir()] == [target.name]
+
+
+def test_sensor_rate_error_in_a_scenario_file_names_its_file_and_line(tmp_path, capsys):
+    path = tmp_path / "rate.toml"
+    path.write_text("duration = 4.0\ntransient = 1.0\n" + WAYPOINT + '\n[[stage]]\ntype = "sensor-rate"\nperiod = 0.01\n')
+    line = run_error(["fly", "--scenario", str(path), "--duration", "3"], capsys)
+    assert f"{path}:9: sensor period must be a whole multiple of control_dt" in line
+
+
+def test_gains_loader_says_is_a_directory(tmp_path, no_flight, capsys):
+    assert "is a directory" in run_error(["fly", "--duration", "3", "--gains", str(tmp_path)], capsys)
+
+
+def test_scenario_file_that_is_a_fifo_is_refused_without_blocking(tmp_path, no_flight, capsys):
+    fifo = tmp_path / "s.toml"
+    os.mkfifo(fifo)
+    assert "is a FIFO, not a file" in run_error(["fly", "--scenario", str(fifo), "--duration", "3"], capsys)
+
+
+def test_record_signals_empty_blames_the_option_not_the_controller(capsys):
+    assert main(["fly", "--duration", "3", "--record-signals", ""]) == 0
+    out = capsys.readouterr().out
+    assert "record_signals (--record-signals) left out the signals it is computed from (phi_d, theta_d)" in out
+    assert "declares no signal" not in out
+
+
+@pytest.mark.parametrize("command", [["fly"], ["compare", "--processes", "1"], ["montecarlo", "--runs", "2", "--scheduler", "serial"]])
+def test_disturbance_scale_1e308_is_refused_naming_the_bound(command, tmp_path, no_flight, capsys):
+    """1e308 x scenario 1's 0.8 m/s^2 is finite, so a finiteness check passes it and MuJoCo resets at
+    the first step; the scaled disturbance is bounded by MAX_DISTURBANCE, from the scenario's peak."""
+    line = run_error([*command, "--disturbance-scale", "1e308", *(["--out", str(tmp_path / "sweep")] if command[0] == "montecarlo" else [])], capsys)
+    assert "disturbance_scale must be <= 1.25e+06 here (the scenario's disturbances reach 0.8 m/s^2" in line and line.endswith("got 1e+308")
+    assert not (tmp_path / "sweep").exists()
+
+
+def test_scenario_disturbance_beyond_the_bound_names_the_signal_not_the_scale(tmp_path, no_flight, capsys):
+    """A scenario's own disturbance of 1e300 m/s^2 would fly into MuJoCo's reset at once: bounded where it
+    is declared, by the same MAX_DISTURBANCE, it is refused naming the signal, not disturbance_scale."""
+    path = tmp_path / "pushy.toml"
+    path.write_text("duration = 4.0\ntransient = 1.0\n" + WAYPOINT + "[[disturbance.d_x]]\nstart = 0\nconstant = 1e300\n")
+    line = run_error(["fly", "--scenario", str(path)], capsys)
+    assert "pushy.toml:1: scenario 'pushy': d_x must be at most 1e+06 m/s^2 or rad/s^2 in magnitude" in line and "disturbance_scale" not in line
+
+
 # --- the principles ------------------------------------------------------------------------------------------
 def test_every_json_output_is_strict():
     from quadctl.report import dumps_strict

@@ -364,3 +364,19 @@ def test_example_files_fly_every_builtin_controller(file):
         assert all(math.isfinite(esi[k]) for k in ("x", "y", "z", "psi"))
         rows.append(f"{name}: " + " ".join(f"{k}={v:.2e}" for k, v in esi.items()))
     print(f"\n{file} ESI:\n  " + "\n  ".join(rows))
+
+
+def test_the_loader_says_is_a_directory_not_does_not_exist(tmp_path):
+    with pytest.raises(ConfigError, match="is a directory") as info:
+        load_scenario_file(tmp_path)
+    assert "does not exist" not in str(info.value)
+
+
+@pytest.mark.parametrize("name", ["evil\x1b[2J", "bell\x07", "rtl\u202eexe.toml", "new\nline"])
+def test_control_characters_in_a_scenario_name_are_refused_escaped(name):
+    text = f"name = {name!r}\nduration = 4\ntransient = 1\n".replace("'", '"') + "[[waypoint]]\nt = 0\nx = 0\ny = 0\nz = 1\n"
+    text = text.replace(repr(name).strip("'"), name.encode("unicode_escape").decode().replace("\\x", "\\u00"))
+    with pytest.raises(ConfigError) as info:
+        loads_scenario(text, "s.toml")
+    message = str(info.value)
+    assert message.startswith("s.toml:1: name must be printable text") and not any(c in message for c in "\x1b\x07\u202e\n")

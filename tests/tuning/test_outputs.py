@@ -276,7 +276,7 @@ def test_a_sigint_while_a_batch_is_asked_is_delivered_once_the_batch_is_whole(tm
     ("--heldout-samples", "1000000000000", "--heldout-samples must be <= 500,000 here (4 flights a draw: scenarios x starts)"),
 ])  # fmt: skip
 def test_tune_flight_counts_beyond_max_flights_are_one_line_before_the_study(option, value, message, tmp_path, fake, capsys):
-    """--trials 1e12 was accepted and flew until killed; every count of flights is bounded as a sweep's
+    """Unbounded, --trials 1e12 would fly until killed: every count of flights is bounded as a sweep's
     (MAX_FLIGHTS), before the storage is made."""
     argv = tune(tmp_path)
     argv[argv.index(option) + 1] = value
