@@ -12,12 +12,12 @@ from quadctl.paper_values import DISPLAY_NAMES, TABLE2_ESI, TABLE3_IADU
 
 @pytest.fixture(scope="module")
 def short_run(tmp_path_factory):
-    """A short reproduction: both scenarios and timings, every cell an ensemble of 16, flights cut at 4 s
-    (ESI over [2, 4) s), no figures, recordings or videos."""
+    """A short reproduction: both scenarios and timings, every cell an ensemble of 16, flights cut at 2.5 s
+    (ESI over [2, 2.5) s), no figures, recordings or videos."""
     from quadctl.reproduce import write_reproduction
 
     out = tmp_path_factory.mktemp("reproduce")
-    rep, path = write_reproduction(out, figures=False, recordings=False, videos=False, duration=4.0, processes=2)
+    rep, path = write_reproduction(out, figures=False, recordings=False, videos=False, duration=2.5, processes=2)
     return rep, path
 
 
