@@ -3,18 +3,13 @@
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 
 import pytest
 
 from quadctl.cli import main
 from quadctl.controllers import controller_names
+from quadctl.errors import UnknownNameError
 from quadctl.metrics import ESI_STATES, INPUTS
-
-
-def run(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "quadctl", *args], capture_output=True, text=True, timeout=300)
 
 
 @pytest.mark.parametrize(
@@ -52,21 +47,26 @@ class _no_raise:
         return False
 
 
-def test_argparse_errors_exit_2():
-    proc = run("fly", "--bogus")
-    assert proc.returncode == 2
-    assert len(proc.stderr.strip().splitlines()) == 1
+def test_argparse_errors_exit_2(capsys):
+    with pytest.raises(SystemExit) as info:  # what `python -m quadctl` exits with
+        main(["fly", "--bogus"])
+    assert info.value.code == 2
+    assert len(capsys.readouterr().err.strip().splitlines()) == 1
 
 
-def test_debug_shows_traceback():
-    proc = run("--debug", "fly", "--controller", "bogus")
-    assert proc.returncode != 0 and "Traceback" in proc.stderr
+def test_debug_shows_traceback(capsys):
+    """Without --debug a user error is one line; with it the error itself propagates, so the interpreter
+    prints its traceback."""
+    assert main(["fly", "--controller", "bogus"]) == 2
+    assert "Traceback" not in capsys.readouterr().err
+    with pytest.raises(UnknownNameError, match="bogus"):
+        main(["--debug", "fly", "--controller", "bogus"])
 
 
-def test_fly_json_has_the_documented_keys():
-    proc = run("fly", "--controller", "ndob-afntsm", "--scenario", "1", "--json")
-    assert proc.returncode == 0, proc.stderr
-    out = json.loads(proc.stdout)
+def test_fly_json_has_the_documented_keys(capfd):
+    """stdout at its file descriptor (where C libraries write too) holds the JSON and nothing else."""
+    assert main(["fly", "--controller", "ndob-afntsm", "--scenario", "1", "--json"]) == 0
+    out = json.loads(capfd.readouterr().out)
     assert {"controller", "scenario", "plant", "status", "metrics", "wall_s"} <= set(out)
     assert (out["controller"], out["scenario"], out["plant"], out["status"]) == ("ndob-afntsm", "1", "mujoco", "ok")
     assert list(out["metrics"]["esi"]) == list(ESI_STATES)
