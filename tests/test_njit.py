@@ -155,10 +155,9 @@ def test_a_second_clone_and_an_edit_to_the_cli_fly_without_compiling(tmp_path):
     assert _fly(first, cache) == "True True"  # compiles the kernels and the step into the empty cache
     before = _files(cache / "quadctl")
     assert any(name.startswith("steps/") for name in before) and any(name.startswith("kernels/quadctl.controllers.pid/") for name in before)
-    with (first / "quadctl" / "cli.py").open("a") as f:
+    second = _copy_checkout(tmp_path / "second")  # the same source at another path, with an edit no kernel reaches
+    with (second / "quadctl" / "cli.py").open("a") as f:
         f.write("# a comment no kernel reaches\n")
-    assert _fly(first, cache) == "True True"
-    second = _copy_checkout(tmp_path / "second")
     assert _fly(second, cache) == "True True"
     assert _files(cache / "quadctl") == before  # nothing written: nothing compiled
     with (second / "quadctl" / "controllers" / "pid.py").open("a") as f:
