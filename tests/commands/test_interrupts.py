@@ -17,9 +17,10 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
+import quadctl.executor.cluster
 from quadctl.bounds import WORKERS_PER_CORE, usable_cores
 from quadctl.cli import main
-from quadctl.executor import CONNECT_TIMEOUT_S, Executor, descendants
+from quadctl.executor import Executor, descendants
 
 ROOT = Path(__file__).resolve().parents[2]
 NOTICE = "quadctl: compiling"  # numba's first-flight notices on stderr are not the command's lines
@@ -201,14 +202,17 @@ SCHEDULER_OPTIONS = [
 
 
 @pytest.mark.parametrize("argv", SCHEDULER_OPTIONS, ids=[a[0] for a in SCHEDULER_OPTIONS])
-def test_an_unreachable_scheduler_is_one_line_after_about_5_s_for_every_command(argv, tmp_path, monkeypatch, capsys):
+def test_an_unreachable_scheduler_is_one_line_after_the_connect_timeout_for_every_command(argv, tmp_path, monkeypatch, capsys):
+    """The connection is given up after CONNECT_TIMEOUT_S (5 s; 1 s here: the same bounded wait, shorter)."""
     monkeypatch.chdir(tmp_path)
+    timeout = 1.0
+    monkeypatch.setattr(quadctl.executor.cluster, "CONNECT_TIMEOUT_S", timeout)
     began = time.monotonic()
     assert main(argv) == 2
     took = time.monotonic() - began
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and f"scheduler {UNREACHABLE!r} did not answer within {CONNECT_TIMEOUT_S:g} s" in err[0], err
-    assert took < CONNECT_TIMEOUT_S + 20, took  # 5 s and the imports; a loaded machine aside
+    assert len(err) == 1 and f"scheduler {UNREACHABLE!r} did not answer within {timeout:g} s" in err[0], err
+    assert took < timeout + 20, took  # the timeout and the imports; a loaded machine aside
     assert not (tmp_path / "mc").exists() and not (tmp_path / "rank").exists() and not (tmp_path / "g.toml").exists()
 
 

@@ -25,7 +25,8 @@ from quadctl.cli import main
 from quadctl.errors import ConfigError
 from quadctl.montecarlo import NONDETERMINISTIC_COLUMNS, COLUMNS, Perturbations, run_montecarlo
 from quadctl.montecarlo.store import SweepDirectory
-from quadctl.executor import CONNECT_TIMEOUT_S, descendants
+import quadctl.executor.cluster
+from quadctl.executor import descendants
 
 SHORT = """name = "short"
 description = "hold (1, 1, 1) m for 3 s against a constant push"
@@ -350,11 +351,13 @@ def test_a_large_sweep_honours_ctrl_c_and_sigterm(scenario_file, tmp_path):
 
 
 # --- tracebacks instead of one line -------------------------------------------------------------------
-def test_bad_schedulers_and_a_corrupt_sweep_record_give_one_line(scenario_file, tmp_path, capsys):
+def test_bad_schedulers_and_a_corrupt_sweep_record_give_one_line(scenario_file, tmp_path, monkeypatch, capsys):
     base = ["montecarlo", "--controllers", "pid", "--scenario", str(scenario_file), "--runs", "2"]
+    timeout = 1.0  # CONNECT_TIMEOUT_S's bounded wait, shorter
+    monkeypatch.setattr(quadctl.executor.cluster, "CONNECT_TIMEOUT_S", timeout)
     began = time.monotonic()
     message = one_line_exit_2([*base, "--scheduler", "tcp://127.0.0.1:1", "--out", str(tmp_path / "a")], capsys)
-    assert f"did not answer within {CONNECT_TIMEOUT_S:g} s" in message and time.monotonic() - began < CONNECT_TIMEOUT_S + 20, message
+    assert f"did not answer within {timeout:g} s" in message and time.monotonic() - began < timeout + 20, message
     assert not (tmp_path / "a").exists()  # refused before the directory was made
     message = one_line_exit_2([*base, "--scheduler", "xyz://host:1", "--out", str(tmp_path / "b")], capsys)
     assert "scheduler must be an address of protocol" in message and "tcp" in message, message
