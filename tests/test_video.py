@@ -280,10 +280,10 @@ def test_cli_fly_writes_rrd_and_mp4(reader, tmp_path, capsys):
     from quadctl.cli import main
 
     rrd, mp4 = tmp_path / "f.rrd", tmp_path / "f.mp4"
-    argv = ["fly", "--scenario", "1", "--rerun", str(rrd), "--video", str(mp4), "--camera", "overview", "--fps", "2", "--size", "160x120"]
+    argv = ["fly", "--scenario", "1", "--duration", "10", "--rerun", str(rrd), "--video", str(mp4), "--camera", "overview", "--fps", "2", "--size", "160x120"]
     assert main(argv) == 0
     assert rrd.stat().st_size > 100_000
-    check_video(reader(mp4), 80, 160, 120)  # the whole 40 s flight at 2 fps
+    check_video(reader(mp4), 20, 160, 120)  # the whole flight (cut at 10 s) at 2 fps
 
 
 @pytest.mark.parametrize(
