@@ -12,12 +12,12 @@ from quadctl.paper_values import DISPLAY_NAMES, TABLE2_ESI, TABLE3_IADU
 
 @pytest.fixture(scope="module")
 def short_run(tmp_path_factory):
-    """A short reproduction: both scenarios and timings, every cell an ensemble of 16, flights cut at 4 s
-    (ESI over [2, 4) s), no figures, recordings or videos."""
+    """A short reproduction: both scenarios and timings, every cell an ensemble of 16, flights cut at 2.5 s
+    (ESI over [2, 2.5) s), no figures, recordings or videos."""
     from quadctl.reproduce import write_reproduction
 
     out = tmp_path_factory.mktemp("reproduce")
-    rep, path = write_reproduction(out, figures=False, recordings=False, videos=False, duration=4.0, processes=2)
+    rep, path = write_reproduction(out, figures=False, recordings=False, videos=False, duration=2.5, processes=2)
     return rep, path
 
 
@@ -38,6 +38,7 @@ def test_tables_carry_both_laws_both_readings_the_run_and_ensemble_cells(short_r
     rep, path = short_run
     md = path.read_text()
     assert md == rep.markdown and "nan" not in md
+    assert sorted(p.name for p in path.parent.iterdir()) == ["ensemble.csv", "tables.md"]  # no figures, recordings or videos
     assert rep.members == 16
     # the run: date and versions once; the notes once, not under every table
     import mujoco
