@@ -147,7 +147,11 @@ def stop_pool(workers: int) -> None:
     # concurrent.futures' exit hook writing to that pipe ("Exception ignored ... Bad file descriptor").
     manager = getattr(found, "_executor_manager_thread", None)  # CPython 3.9-3.13
     if manager is not None and manager.is_alive():
-        manager.join(2.0)
+        manager.join(5.0)
+    if manager is not None and manager.is_alive():  # still closing (a loaded machine): the exit hook leaves its pipe alone
+        import concurrent.futures.process as futures_process
+
+        getattr(futures_process, "_threads_wakeups", {}).pop(manager, None)
 
 
 def stop_all_pools() -> None:

@@ -266,9 +266,9 @@ def compiled_steps(parts: StepParts) -> tuple[Any, bool]:
     """(flight_steps, new): :func:`steps_source` compiled with numba for this combination of kernels,
     as :func:`compiled_step` builds the loop (once per process; from the disk cache when every
     kernel is importable by name). ``parts.physics`` must be a kernel."""
-    key = ("steps", parts.shape, *(getattr(parts, n) for n in (*_PLANT_PARTS, "physics")), *(getattr(parts, slot.field) for slot in SLOTS), parts.samplers)
+    key = (parts.shape, *(getattr(parts, n) for n in (*_PLANT_PARTS, "physics")), *(getattr(parts, slot.field) for slot in SLOTS), parts.samplers)
     with _COMPILING:
-        built = _COMPILED.get(key)
+        built = _STEPS.get(key)
         if built is not None:
             return built, False
         bindings = {k: v for k, v in parts.namespace().items() if v is not None}
@@ -285,7 +285,7 @@ def compiled_steps(parts: StepParts) -> tuple[Any, bool]:
             ns = dict(bindings)
             exec(compile(steps_source(parts.shape), "<quadctl compiled flight steps>", "exec"), ns)  # noqa: S102
             steps, new = njit(ns["flight_steps"], nogil=True), True
-        _COMPILED[key] = steps
+        _STEPS[key] = steps
     return steps, new
 
 
@@ -413,7 +413,8 @@ def python_step(parts: StepParts) -> Any:
     return ns["control_step"]
 
 
-_COMPILED: dict[tuple[Any, ...], Any] = {}
+_COMPILED: dict[tuple[Any, ...], Any] = {}  # (control_step, flight_loop) of each combination
+_STEPS: dict[tuple[Any, ...], Any] = {}  # flight_steps of each combination (a flight flown one command at a time)
 _COMPILING = threading.RLock()  # one thread builds a combination's step (its module file, numba's compile)
 
 
