@@ -3,6 +3,7 @@ interrupts handled, and the work's items run in tasks whose results come back as
 
 from __future__ import annotations
 
+import functools
 import logging
 import math
 import queue
@@ -311,7 +312,7 @@ class Executor:
         from concurrent.futures import FIRST_COMPLETED, wait
         from concurrent.futures.process import BrokenProcessPool
 
-        from quadctl.executor.processes import forget_pool, free_blocks, from_shared, pool, process_task, stop_pool
+        from quadctl.executor.processes import forget_pool, from_shared, pool, process_task, release, remove_blocks, stop_pool, task_prefix
 
         workers = self.workers
         executor = pool(workers)
@@ -323,8 +324,12 @@ class Executor:
         def unpacked(results):
             return results if pack is not None else [from_shared(r) for r in results]
 
+        prefixes: dict[Any, str] = {}  # each task's result blocks (quadctl.executor.processes.task_prefix)
+
         def submit(chunk: list[int]) -> None:
-            running[executor.submit(process_task, fn, shared, [items[i] for i in chunk], pack)] = chunk
+            prefix = task_prefix()
+            future = executor.submit(process_task, fn, shared, [items[i] for i in chunk], pack, prefix)
+            running[future], prefixes[future] = chunk, prefix
 
         try:
             while pending or running or suspects:
@@ -356,7 +361,9 @@ class Executor:
                             chunk = running.pop(other)
                             if other.done() and not other.cancelled() and other.exception() is None:  # finished before the break
                                 yield chunk, unpacked(other.result()[0])
-                            elif chunk is alone:
+                                continue
+                            remove_blocks(prefixes[other])  # broken with the pool: what its worker made is freed
+                            if chunk is alone:
                                 yield chunk, self._lost(lost, items, chunk, pack, exc)
                             else:
                                 suspects.append(chunk)
@@ -374,13 +381,15 @@ class Executor:
             stop_pool(workers)
             finished = [f for f in running if f.done() and not f.cancelled() and f.exception() is None]
             late = [(running.pop(f), f.result()[0]) for f in sorted(finished, key=lambda f: running[f][0])]
+            for future in running:  # stopped mid-task: what their workers made is freed here, taken or not
+                remove_blocks(prefixes[future])
             for chunk, results in late:
                 yield chunk, unpacked(results)
             raise
         finally:  # closed early or interrupted: tasks not started are dropped, blocks of the others freed
             for future in running:
                 future.cancel()
-                future.add_done_callback(free_blocks)  # now if done, else when its flight ends (never blocks here)
+                future.add_done_callback(functools.partial(release, prefixes[future]))  # now if done, else when its flight ends
 
     @staticmethod
     def _lost(lost: Callable, items: Sequence[Any], chunk: list[int], pack: Callable | None, exc: BaseException) -> Any:

@@ -8,47 +8,72 @@ flight, a fifth of the flight itself); shared memory costs one copy each way.
 
 from __future__ import annotations
 
+import _posixshmem
 import atexit
 import dataclasses
+import itertools
+import mmap
 import os
 import signal
 import sys
 import time
 from concurrent.futures import ProcessPoolExecutor
-from multiprocessing import resource_tracker
-from multiprocessing.shared_memory import SharedMemory
+from pathlib import Path
 from typing import Any
 
 from quadctl.executor.tasks import run_task
 
 
-def process_task(fn, shared, items, pack) -> tuple[Any, float]:
-    """:func:`run_task` in a worker; flight results (unpacked) travel back through shared memory."""
+def process_task(fn, shared, items, pack, prefix: str = "") -> tuple[Any, float]:
+    """:func:`run_task` in a worker; flight results (unpacked) travel back through shared memory, in
+    blocks named ``prefix`` and the result's index (:func:`task_prefix`)."""
     results, seconds = run_task(fn, shared, items, pack)
     if pack is None:
-        results = [_to_shared(r) for r in results]
+        results = [_to_shared(r, f"{prefix}{j}") for j, r in enumerate(results)]
     return results, seconds
 
 
-def _to_shared(result: Any) -> Any:
+#: The names of the blocks results travel in: ``psm_`` as Python's own, then quadctl's.
+BLOCK_PREFIX = "psm_quadctl_"
+_TASKS = itertools.count()
+
+
+def task_prefix() -> str:
+    """The name prefix of one task's result blocks, unique in this machine's /dev/shm: the parent
+    knows every block a task can make, so it can free those of a task whose worker it stopped."""
+    return f"{BLOCK_PREFIX}{os.getpid()}_{next(_TASKS)}_"
+
+
+def _to_shared(result: Any, name: str) -> Any:
     from quadctl.result import _ARRAYS, FlightResult
 
     if not isinstance(result, FlightResult):
         return result
     import numpy as np
 
-    arrays = [np.ascontiguousarray(getattr(result, name)) for name in _ARRAYS]
-    shm = SharedMemory(create=True, size=max(1, sum(a.nbytes for a in arrays)))
+    arrays = [np.ascontiguousarray(getattr(result, field)) for field in _ARRAYS]
+    block = _create_block(name, max(1, sum(a.nbytes for a in arrays)))
     layout, offset = [], 0
-    for name, a in zip(_ARRAYS, arrays):
-        np.ndarray(a.shape, a.dtype, buffer=shm.buf, offset=offset)[...] = a
-        layout.append((name, a.dtype.str, a.shape, offset))
-        offset += a.nbytes
-    shm.close()
-    # The parent frees the block once it has copied it out: the worker hands it over and stops tracking it
-    # (else the worker's resource tracker would unlink it again at exit; Python 3.13's track=False).
-    resource_tracker.unregister(shm._name, "shared_memory")
-    return _Shared(dataclasses.replace(result, **{name: None for name in _ARRAYS}), shm.name, layout)
+    try:
+        for field, a in zip(_ARRAYS, arrays):
+            block[offset : offset + a.nbytes] = memoryview(a).cast("B")
+            layout.append((field, a.dtype.str, a.shape, offset))
+            offset += a.nbytes
+    finally:
+        block.close()
+    return _Shared(dataclasses.replace(result, **{field: None for field in _ARRAYS}), name, layout)
+
+
+def _create_block(name: str, size: int) -> mmap.mmap:
+    """A new shared-memory block, outside multiprocessing's resource tracker: a worker stopped between
+    making a block and handing it over would leave the tracker a name to warn about at the parent's
+    exit; the parent frees what its stopped tasks made itself (:func:`remove_blocks`)."""
+    fd = _posixshmem.shm_open("/" + name, os.O_CREAT | os.O_EXCL | os.O_RDWR, mode=0o600)
+    try:
+        os.ftruncate(fd, size)
+        return mmap.mmap(fd, size)
+    finally:
+        os.close(fd)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -66,22 +91,45 @@ def from_shared(item: Any) -> Any:
         return item
     import numpy as np
 
-    shm = SharedMemory(name=item.name)
+    fd = _posixshmem.shm_open("/" + item.name, os.O_RDONLY, mode=0o600)
     try:
-        arrays = {field: np.ndarray(shape, np.dtype(dtype), buffer=shm.buf, offset=offset).copy() for field, dtype, shape, offset in item.layout}
+        block = mmap.mmap(fd, os.fstat(fd).st_size, prot=mmap.PROT_READ)
     finally:
-        shm.close()
-        shm.unlink()
+        os.close(fd)
+    try:
+        arrays = {}
+        for field, dtype, shape, offset in item.layout:
+            kind = np.dtype(dtype)
+            count = int(np.prod(shape, dtype=np.int64))
+            arrays[field] = np.frombuffer(block, kind, count=count, offset=offset).reshape(shape).copy()
+    finally:
+        block.close()
+        _posixshmem.shm_unlink("/" + item.name)
     return dataclasses.replace(item.result, **arrays)
 
 
-def free_blocks(future) -> None:
-    """A task's future done after its work was given up: its shared-memory blocks freed."""
-    if not future.cancelled() and future.exception() is None:
-        results, _ = future.result()
-        if isinstance(results, list):
-            for item in results:
-                from_shared(item)
+def remove_blocks(prefix: str) -> None:
+    """Free every block a task of ``prefix`` made and nobody took (its worker stopped, its result given up)."""
+    folder = Path("/dev/shm")
+    if not prefix or not folder.is_dir():
+        return
+    for path in folder.glob(f"{prefix}*"):
+        try:
+            _posixshmem.shm_unlink("/" + path.name)
+        except FileNotFoundError:
+            pass
+
+
+def release(prefix: str, future) -> None:
+    """A task's future done after its work was given up: its blocks freed, taken or not."""
+    try:
+        if not future.cancelled() and future.exception() is None:
+            results, _ = future.result()
+            if isinstance(results, list):
+                for item in results:
+                    from_shared(item)
+    finally:
+        remove_blocks(prefix)
 
 
 def _init_worker(parent: int) -> None:
@@ -167,4 +215,4 @@ def shutdown_pools() -> None:
         _POOLS.popitem()[1].shutdown(wait=True, cancel_futures=True)
 
 
-__all__ = ["forget_pool", "free_blocks", "from_shared", "pool", "process_task", "shutdown_pools", "stop_all_pools", "stop_pool"]
+__all__ = ["forget_pool", "release", "remove_blocks", "task_prefix", "from_shared", "pool", "process_task", "shutdown_pools", "stop_all_pools", "stop_pool"]

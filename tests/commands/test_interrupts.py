@@ -114,6 +114,8 @@ def test_reproduce_interrupted_keeps_its_finished_flights(tmp_path, sig):
     members = list(csv.DictReader((out / "partial" / "ensemble.csv").open())) if (out / "partial" / "ensemble.csv").exists() else []
     assert finished == len(members) and finished >= len(list((out / "partial").glob("*.npz"))), (last, sorted((out / "partial").glob("*")))
     assert not (out / "tables.md").exists()
+    if Path("/dev/shm").is_dir():  # the stopped workers' result blocks are freed, taken or not
+        assert not list(Path("/dev/shm").glob(f"psm_quadctl_{proc.pid}_*"))
 
 
 def _rows_on_disk(out: Path) -> int:
