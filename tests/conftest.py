@@ -18,6 +18,11 @@ from pathlib import Path
 
 import pytest
 
+# The suite starts many quadctl subprocesses. Where PYTHONDONTWRITEBYTECODE is set (this
+# machine sets it), each would compile quadctl's source again; the test run writes the bytecode once
+# (into __pycache__, ignored by git), and the subprocesses, which keep the variable, read it.
+sys.dont_write_bytecode = False
+
 TIERS = ("unit", "flight", "system")
 #: Names whose use starts another process or sends a signal (``subprocess.run``, ``sys.executable``, ``os.kill``).
 SYSTEM_NAMES = frozenset(
