@@ -22,7 +22,6 @@ from quadctl.flight.jit import start_numba
 from quadctl.spec import DivergenceLimits, FlightSpec, FlightTiming, check_flight_memory, flight_timing, least_flight_bytes
 from quadctl.flight.loop import Explanation, explain_parts, run_pipeline
 from quadctl.flight.record import APPLIED_AT, COMMAND_AT, MEASURED_AT, STATE_AT, TILT, flight_bytes
-from quadctl.flight.step import ENDED, PHYSICS_FAILED
 from quadctl.gains import gains_dict
 from quadctl.model import build_model, model_path, perturbed_params
 from quadctl.params import PAPER_VEHICLE, VehicleParams
@@ -135,41 +134,33 @@ class Flight:
         pose = tuple(a + b for a, b in zip(pose, start_offset))
         sim.reset(position=pose[:3], euler=pose[3:])
         self._pose = self.start_pose = pose  # (x, y, z, phi, theta, psi) the flight starts from
-        prepared: dict[str, list] = {kind: [] for kind in KINDS}
-        for stage in pipeline:
-            group = prepared[stage.kind]
-            context = FlightContext(n, control_dt, physics_dt, seed, vehicle, nominal, sim, len(group))
-            with declared_at(stage):  # a stage of a scenario file: its errors name the file and line it was declared at
-                if stage.kind == "environment":  # the world's accelerations join the scenario's, before the flight
-                    dist = add_disturbance(dist, stage_disturbance(stage, context, t_phys), t_phys)
-                    group.append((stage, *(stage.prepare(context) if stage.in_step else (None, None))))
-                else:
-                    group.append((stage, *stage.prepare(context)))
-        sensors, actuators = prepared["sensor"], prepared["actuator"]
-        events = [entry for entry in prepared["environment"] if entry[0].in_step]  # they act in every step too
-        del t_phys  # the physics times served the disturbances: not kept while the record is
         self.spec, self.scenario, self.timing, self.nominal, self.vehicle = spec, scen, timing, nominal, vehicle
-        self.controller, self.flown_gains, self.kept, self.plant = ctrl, flown_gains, kept, sim
-        self.sensors, self.actuators, self.events, self.prepared = sensors, actuators, events, prepared
+        self.controller, self.flown_gains, self.kept, self.plant, self.steps, self._pipeline = ctrl, flown_gains, kept, sim, n, pipeline
+        dist = self._prepare_stages(dist, t_phys)
+        del t_phys  # the physics times served the disturbances: not kept while the record is
         self.draws, self.sensor_parameters = draws, sensed_with
-        self.t_control, self.references, self.disturbances, self.steps, self.memory_bytes = t_ctrl, ref_array, dist, n, need
+        self.t_control, self.references, self.disturbances, self.memory_bytes = t_ctrl, ref_array, dist, need
         self._flown = False
         self._stepping: Any = None  # the PipelineStepper of a flight flown one command at a time (begin)
-        self._pipeline, self._k, self._failure = pipeline, 0, None
+        self._k, self._failure = 0, None
 
-    def _prepare_stages(self) -> None:
-        """Prepare every stage afresh for a new start (:meth:`begin` again): the same calls, in the same
-        order and from the same seed, as construction made; the world's disturbances are kept, since
-        they depend on nothing a start changes."""
+    def _prepare_stages(self, dist: np.ndarray | None = None, t_phys: np.ndarray | None = None) -> np.ndarray | None:
+        """Prepare every stage, in the pipeline's order and from the flight's seed (at construction, and
+        afresh for each :meth:`begin`). With the physics times ``t_phys`` (construction), the world's
+        accelerations join the disturbance rows ``dist`` before the flight, and the rows are returned;
+        a new start keeps them, since they depend on nothing a start changes."""
         timing, prepared = self.timing, {kind: [] for kind in KINDS}
         for stage in self._pipeline:
             group = prepared[stage.kind]
             context = FlightContext(self.steps, timing.control_dt, timing.physics_dt, self.spec.seed, self.vehicle, self.nominal, self.plant, len(group))
-            with declared_at(stage):
-                prepared_now = stage.prepare(context) if stage.kind != "environment" or stage.in_step else (None, None)
-                group.append((stage, *prepared_now))
+            with declared_at(stage):  # a stage of a scenario file: its errors name the file and line it was declared at
+                if stage.kind == "environment" and t_phys is not None:
+                    dist = add_disturbance(dist, stage_disturbance(stage, context, t_phys), t_phys)
+                acts_in_step = stage.kind != "environment" or stage.in_step  # the others act through the disturbance rows only
+                group.append((stage, *(stage.prepare(context) if acts_in_step else (None, None))))
         self.prepared, self.sensors, self.actuators = prepared, prepared["sensor"], prepared["actuator"]
-        self.events = [entry for entry in prepared["environment"] if entry[0].in_step]
+        self.events = [entry for entry in prepared["environment"] if entry[0].in_step]  # they act in every step too
+        return dist
 
     def explain(self) -> Explanation:
         """Which part of the flight runs compiled and which in Python, and why; the loop's source."""
@@ -196,6 +187,8 @@ class Flight:
         wall = wallclock.perf_counter() - began - out.compile_s  # the loop and its result buffers, without compiling
         loop = {"compiled": out.compiled, "whole_flight": out.whole_flight, "python_parts": out.python_parts}
         extra = {} if tap is None else {"accumulated_metrics": _accumulated(out.metrics_acc, tap)}
+        if len(kept) < len(ctrl.signal_spec):
+            extra["signals_not_kept"] = [[s.name, s.role] for i, s in enumerate(ctrl.signal_spec) if i not in set(kept.tolist())]
         return self._result(out.record[: out.rows], out.samples, out.failure, every=record_every, controller=ctrl.name or type(ctrl).__name__,
                             gains=self.flown_gains, signal_spec=tuple(ctrl.signal_spec[i] for i in kept), loop=loop, wall=wall, compile_s=out.compile_s,
                             cpu=wallclock.process_time() - cpu_began, extra=extra)  # fmt: skip
@@ -222,8 +215,8 @@ class Flight:
         bound = bind_pipeline(plant=self.plant, controller=None, sensors=self.sensors, actuators=self.actuators, events=self.events, refs=self.references,
                               dist=self.disturbances, steps=self.steps, substeps=timing.substeps, control_dt=timing.control_dt,
                               max_position_error=limits.max_position_error, max_tilt=limits.max_tilt, python=self.spec.python_loop)  # fmt: skip
-        self._stepping = PipelineStepper(bound, self.plant, timing.substeps, self.steps)
-        self._k, self._failure, self._error, self._failure_code, self._step_began = 0, None, None, 0, wallclock.perf_counter()
+        self._stepping = PipelineStepper(bound, timing.substeps, self.steps)
+        self._k, self._failure, self._error, self._step_began = 0, None, None, wallclock.perf_counter()
         self._end(self._stepping.start())
         return self._measured(0)
 
@@ -291,24 +284,14 @@ class Flight:
 
         limits = self.spec.limits
         error = failure_at(code, self._k, self._stepping.bound, self.plant, self.timing.control_dt, limits.max_position_error, limits.max_tilt)
-        self._failure, self._error, self._failure_code = failure_dict(error), error, code
+        self._failure, self._error = failure_dict(error), error
         return True
-
-    @property
-    def failed_in_physics(self) -> bool:
-        """The flight flown one command at a time ended in a physics step (MuJoCo reset itself), not in a check."""
-        return self._failure is not None and self._failure_code >= PHYSICS_FAILED
-
-    @property
-    def physics_failure(self) -> Any:
-        """The plant's error of a flight that :attr:`failed_in_physics` (a SimulationError), else None."""
-        return self._error if self.failed_in_physics else None
 
     def _result(self, record: np.ndarray, m: int, failure: dict[str, Any] | None, *, every: int, controller: str, gains: Any, signal_spec: tuple,
                 loop: dict[str, Any], wall: float, compile_s: float, cpu: float, extra: dict[str, Any]) -> FlightResult:  # fmt: skip
         """The :class:`FlightResult` of ``m`` control steps flown into ``record`` (kept rows)."""
         spec, scen, timing, sensors, prepared = self.spec, self.scenario, self.timing, self.sensors, self.prepared
-        substeps, kept = timing.substeps, self.kept
+        substeps = timing.substeps
         ref_array, dist, t_ctrl, signal_count = self.references, self.disturbances, self.t_control, len(signal_spec)
         signals_at = MEASURED_AT + (12 if sensors else 0)
         estimation: dict[str, Any] = {}  # an estimator stage's own account of the flight (quadctl.estimation)
@@ -316,7 +299,6 @@ class Flight:
             if callable(getattr(st, "report", None)):
                 estimation.update({"estimator": st.describe(), **st.report(mem, par, m, record[:, STATE_AT : STATE_AT + 12], every)})
         sensor_noise, faults, vehicle, nominal = spec.sensor_noise, spec.faults, self.vehicle, self.nominal
-        all_signals = self.controller.signal_spec if loop.get("stepped") is not True else ()  # a stepped flight's commands are the caller's
         # The result's arrays are views of the record and of the flight's inputs: one copy of each number.
         return FlightResult(
             controller=controller,
@@ -355,11 +337,6 @@ class Flight:
                 "control_dt": timing.control_dt,
                 "record_every": every,
                 **extra,
-                **(
-                    {"signals_not_kept": [[s.name, s.role] for i, s in enumerate(all_signals) if i not in set(kept.tolist())]}
-                    if len(kept) < len(all_signals)
-                    else {}
-                ),  # fmt: skip
                 "memory_bytes": self.memory_bytes,
                 "vehicle": _plain(dataclasses.asdict(vehicle)),
                 "nominal": _plain(dataclasses.asdict(nominal)),

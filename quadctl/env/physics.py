@@ -46,7 +46,6 @@ from quadctl.njit import njit
 from quadctl.errors import ConfigError, SimulationError, UnknownNameError
 from quadctl.flight.record import NAN_COMMAND
 from quadctl.flight.step import PHYSICS_FAILED
-from quadctl.plant.base import clamp_command, nan_command_error
 from quadctl.frames import body_rates_from_euler_rates, euler_to_quat, quat_to_euler
 from quadctl.model import PAPER_TIMESTEP, build_model
 from quadctl.params import VEHICLE_BODY, VehicleParams, params_from_model
@@ -93,17 +92,6 @@ def _write_row(table, row, scale, pose, wrench, xfrc):
     else:
         write_wrench_at(d, scale, pose, wrench)
     return row + 1
-
-
-@njit(cache=True, nogil=True)
-def actuate(action, lower, upper, clamped, ctrl):
-    """eq. (76): the action clamped to the actuators' limits and held in ``ctrl``; 0, or the channel
-    (1..4) of the first NaN (then nothing is written)."""
-    channel = clamp_command(action, lower, upper, clamped)
-    if channel == 0:
-        for i in range(4):
-            ctrl[i] = clamped[i]
-    return channel
 
 
 #: The slots of a vehicle's address row (:func:`mujoco_addresses`): what the compiled step reaches in
@@ -282,7 +270,6 @@ class QuadrotorPhysics(dm_mujoco.Physics):
         self._addresses = mujoco_addresses(model, data, self._pose, self._twist, self._wrench)
         self.failure: SimulationError | None = None
         self._command = np.zeros(4)  # the command the next step flies (hold)
-        self._clamped = np.zeros(4)
         if self.flight is not None:
             self._clock = self.flight.plant._clock  # the flight's physics steps
             self._substeps = self.flight.timing.substeps
@@ -300,24 +287,10 @@ class QuadrotorPhysics(dm_mujoco.Physics):
         self.failure = None
         self.flight.begin()
 
-    def hold(self, command: np.ndarray, time: float) -> None:
-        """The command (U1..U4, 4 float64) the next :meth:`step` flies: a flight's physics flies it
-        through the flight's own step (which clamps it, eq. (76)); a physics of its own clamps it into
-        ``ctrl``. A NaN channel raises the flight's CommandError (``time``: when it was given)."""
-        if self.flight is not None:
-            self._command = command
-            return
-        channel = actuate(command, self._lower, self._upper, self._clamped, self._ctrl)
-        if channel:
-            raise nan_command_error(channel, time)
-
-    def set_pose(self, position=(0.0, 0.0, 0.0), euler=(0.0, 0.0, 0.0)) -> None:
-        """Put the vehicle at rest at ``position`` with ZYX ``euler`` angles (``MujocoPlant.reset``)."""
-        q, v = self._qadr, self._vadr
-        d = self._d
-        d.qpos[q : q + 3] = position
-        d.qpos[q + 3 : q + 7] = euler_to_quat(*euler)
-        d.qvel[v : v + 6] = 0.0
+    def hold(self, command: np.ndarray) -> None:
+        """The command (U1..U4, 4 float64) the next :meth:`step` flies through the flight's own step,
+        which clamps it (eq. (76)) and ends the flight on a NaN channel."""
+        self._command = command
 
     def set_disturbances(self, table: np.ndarray | None) -> None:
         """Play ``table`` (rows d_x, d_y, d_z, d_phi, d_theta, d_psi; one per physics step from now)."""
@@ -340,6 +313,8 @@ class QuadrotorPhysics(dm_mujoco.Physics):
             return
         if self.flight is not None:
             self._fly(nstep)
+            if self.failure is None and self.legacy_step:
+                _mj_step1(self._m, self._d)
             return
         if MJ_STEP is not None:  # the compiled core the vector environment steps too
             self._row, code = mujoco_substeps(self._addresses, self._dist, self._row, nstep, self._scale, self._xfrc, self._clock, MJ_STEP_ADDRESS)
@@ -369,8 +344,6 @@ class QuadrotorPhysics(dm_mujoco.Physics):
             self.failure = flight._error
             if code < PHYSICS_FAILED:
                 raise flight._error
-        elif self.legacy_step:
-            _mj_step1(self._m, self._d)
 
     # --- named read-outs -------------------------------------------------------------------------
     @property
@@ -483,27 +456,16 @@ class Eq6Physics(QuadrotorPhysics):
         super().begin()
         eq6_pose(self._state, self._pose, self._twist)
 
-    def set_pose(self, position=(0.0, 0.0, 0.0), euler=(0.0, 0.0, 0.0)) -> None:
-        self._eq6.reset(position=position, euler=euler)
-        super().set_pose(position, euler)
-
     def step(self, nstep: int = 1) -> None:
         if self.flight is not None:
             try:
-                self._fly_eq6(nstep)
+                self._fly(nstep)
             finally:
                 eq6_pose(self._state, self._pose, self._twist)
         else:
             self._row = eq6_substeps(self._eq6._arrays, self._dist, self._row, nstep, self._pose, self._twist)
         if self.legacy_step:
             _mj_step1(self._m, self._d)
-
-    def _fly_eq6(self, nstep: int) -> None:
-        legacy, self.legacy_step = self.legacy_step, False  # step() runs mj_step1 itself, after the pose is written
-        try:
-            self._fly(nstep)
-        finally:
-            self.legacy_step = legacy
 
     def measure(self, s: np.ndarray) -> None:
         s[:] = self._state

@@ -260,7 +260,6 @@ class TrackingTask(control.Task):
             reward.input_rate_weight, limits.max_position_error, limits.max_tilt, n)  # fmt: skip
         self._work = np.concatenate([np.zeros(8), cfg])  # upper limits (set per physics), previous inputs, constants
         self._prev = self._work[4:8]
-        self._clamped = np.zeros(4)
         self._obs = np.zeros(self.observation_size)
         self._k = 0
         self._code = 0
@@ -284,7 +283,7 @@ class TrackingTask(control.Task):
         a = np.asarray(action, dtype=np.float64)
         if a.shape != (4,):
             raise ConfigError(f"action must be 4 values (U1, U2, U3, U4), got shape {a.shape}")
-        physics.hold(a, self._k * self.substeps * self.physics_dt)  # clamped (eq. (76)) by the flight's own step
+        physics.hold(a)
 
     def after_step(self, physics: QuadrotorPhysics) -> None:
         self._k += 1

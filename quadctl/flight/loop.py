@@ -309,7 +309,7 @@ class PipelineStepper:
     Python. :meth:`start` runs the observation half of step 0; :meth:`advance` takes the command of
     step k, runs its action half and physics steps, then the observation half of step k + 1."""
 
-    def __init__(self, bound: BoundPipeline, plant: Plant, substeps: int, steps: int) -> None:
+    def __init__(self, bound: BoundPipeline, substeps: int, steps: int) -> None:
         self.bound, self.substeps, self.steps = bound, substeps, steps
         self.compiled = not bound.why
         self.why = list(bound.why)

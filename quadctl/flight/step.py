@@ -94,7 +94,6 @@ SLOTS = (
     Slot("actuator", "actuators", "actuator", "a", Port("ua", "4", "the command the plant is given, before the clamp"), "k, t", "command"),
     Slot("environment", "events", "event", "e", Port("dz", "dz.shape[0]", "the disturbance row the plant takes", "6 or 12"), "k, t, s", "disturb"),
 )  # fmt: skip
-PHASES = ("measure", "command", "disturb")
 
 
 def _stage_args(shape: StepShape) -> list[str]:
