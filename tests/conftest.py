@@ -22,6 +22,9 @@ import pytest
 # machine sets it), each would compile quadctl's source again; the test run writes the bytecode once
 # (into __pycache__, ignored by git), and the subprocesses, which keep the variable, read it.
 sys.dont_write_bytecode = False
+# A subprocess that crashes (SIGSEGV, SIGABRT) prints every thread's Python stack on its stderr, which
+# the failing assert shows: a rare crash at a command's exit is then diagnosable from one CI log.
+os.environ.setdefault("PYTHONFAULTHANDLER", "1")
 
 TIERS = ("unit", "flight", "system")
 #: Names whose use starts another process or sends a signal (``subprocess.run``, ``sys.executable``, ``os.kill``).

@@ -109,6 +109,27 @@ class ClusterStart:
             SpecCluster._instances.discard(cluster)
 
 
+def quiet_resource_tracker() -> None:
+    """Start multiprocessing's resource tracker (the fork server would) with its stderr on /dev/null.
+    The tracker outlives a command by a moment and unlinks the semaphores of a cluster start a signal
+    cut short (its workers' queues); its warning that it did so would follow the command's one line
+    on an interrupt. What it cleans, it still cleans. A tracker already running is left as it is."""
+    import sys
+    from multiprocessing import resource_tracker
+
+    if getattr(resource_tracker._resource_tracker, "_fd", None) is not None:
+        return
+    sys.stderr.flush()
+    saved, null = os.dup(2), os.open(os.devnull, os.O_WRONLY)
+    try:
+        os.dup2(null, 2)  # the tracker inherits fd 2 as it is now
+        resource_tracker.ensure_running()
+    finally:
+        os.dup2(saved, 2)
+        os.close(saved)
+        os.close(null)
+
+
 def _local_cluster(workers: int, warm: str, start: ClusterStart):
     """A LocalCluster whose worker processes fork from a server that imported quadctl and loaded the
     work's compiled steps once (:data:`PRELOAD`, told ``warm`` through :data:`WARM_ENVIRONMENT`) and
@@ -130,6 +151,7 @@ def _local_cluster(workers: int, warm: str, start: ClusterStart):
         before = os.environ.get(WARM_ENVIRONMENT)
         os.environ[WARM_ENVIRONMENT] = warm
         try:
+            quiet_resource_tracker()
             multiprocessing.forkserver.ensure_running()  # a no-op while a server of this process runs
         finally:
             if before is None:

@@ -14,7 +14,7 @@ import hashlib
 import inspect
 import json
 import math
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
 from functools import lru_cache
 from pathlib import Path
 from typing import Any
@@ -145,37 +145,56 @@ FLIGHT_ENTRY = "quadctl.runner"
 DRAWING_ONLY = ("quadctl.plots",)
 
 
+def _statements(tree: Any) -> Iterator[Any]:
+    """Every statement of a parsed module, in function, class and block bodies too (an import is a
+    statement: the expressions between them need no visit)."""
+    stack = list(tree.body)
+    while stack:
+        node = stack.pop()
+        yield node
+        for block in ("body", "orelse", "finalbody", "handlers", "cases"):
+            stack.extend(getattr(node, block, ()))
+
+
+def _source_file(root: Path, name: str) -> Path | None:
+    """The ``.py`` file of module ``name`` of the package in ``root`` (None: no such module, or not
+    Python source)."""
+    base = root.joinpath(*name.split(".")[1:])
+    for path in (base / "__init__.py", base.with_name(base.name + ".py")) if "." in name else (base / "__init__.py",):
+        if path.is_file():
+            return path
+    return None
+
+
 def flight_modules(entry: str = FLIGHT_ENTRY) -> list[str]:
     """The modules of ``entry``'s package that it imports, directly or through another, anywhere in their bodies
-    (function-level imports too): read from the source, without importing it. Commands, figures, videos
-    and reports are not among them, so an edit to them leaves a sweep resumable."""
+    (function-level imports too): read from the source files, importing nothing but the top package's
+    location (``find_spec`` of a submodule would import its packages, figures and all). Commands,
+    figures, videos and reports are not among them, so an edit to them leaves a sweep resumable."""
     import ast
     import importlib.util
 
-    def source(name: str) -> str | None:
-        spec = importlib.util.find_spec(name)
-        return spec.origin if spec is not None and spec.origin and spec.origin.endswith(".py") else None
-
-    def is_module(name: str) -> bool:
-        try:
-            return importlib.util.find_spec(name) is not None
-        except (ImportError, ValueError):
-            return False
-
     top = entry.split(".")[0]
+    spec = importlib.util.find_spec(top)
+    root = Path(spec.origin).parent if spec is not None and spec.origin and spec.submodule_search_locations else None
+
+    def source(name: str) -> Path | None:
+        return _source_file(root, name) if root is not None and name.split(".")[0] == top else None
+
     seen: set[str] = set()
     todo = [entry]
     while todo:
         name = todo.pop()
-        if name in seen or name.startswith(DRAWING_ONLY) or source(name) is None:
+        path = source(name)
+        if name in seen or name.startswith(DRAWING_ONLY) or path is None:
             continue
         seen.add(name)
         parts = name.split(".")
         for i in range(1, len(parts)):  # a module's packages run their __init__ first
             todo.append(".".join(parts[:i]))
-        tree = ast.parse(Path(source(name)).read_text(encoding="utf-8"))
-        package = name if Path(source(name)).name == "__init__.py" else name.rpartition(".")[0]
-        for node in ast.walk(tree):
+        tree = ast.parse(path.read_text(encoding="utf-8"))
+        package = name if path.name == "__init__.py" else name.rpartition(".")[0]
+        for node in _statements(tree):
             if isinstance(node, ast.Import):
                 todo += [a.name for a in node.names if a.name.split(".")[0] == top]
             elif isinstance(node, ast.ImportFrom):
@@ -185,7 +204,7 @@ def flight_modules(entry: str = FLIGHT_ENTRY) -> list[str]:
                 if base.split(".")[0] != top:
                     continue
                 todo.append(base)
-                todo += [f"{base}.{a.name}" for a in node.names if is_module(f"{base}.{a.name}")]
+                todo += [f"{base}.{a.name}" for a in node.names if source(f"{base}.{a.name}") is not None]
     return sorted(seen)
 
 
@@ -194,14 +213,13 @@ def code_record() -> dict[str, Any]:
     """quadctl's version, a hash of each module a flight runs (:func:`flight_modules`, by path in the
     package) and of each MJCF model file, and the versions of :data:`LIBRARIES`."""
     import importlib.metadata
-    import importlib.util
 
     import quadctl
 
     root = Path(quadctl.__file__).parent
     files = {}
     for name in flight_modules():
-        path = Path(importlib.util.find_spec(name).origin)
+        path = _source_file(root, name)
         files[path.relative_to(root).as_posix()] = hashlib.sha256(path.read_bytes()).hexdigest()[:16]
     from quadctl.model import models_dir
 
