@@ -157,6 +157,14 @@ def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item
         if item.get_closest_marker(tier) is None:
             item.add_marker(getattr(pytest.mark, tier))
         item.stash[_TIER] = tier
+    # Modules with system tests first, then those with flights, each module's tests together (its
+    # module fixtures set up once): the long tests start early, and pytest-xdist's workers end on
+    # short ones, neither waiting long for the other's last test.
+    heaviest: dict[str, int] = {}
+    for item in items:
+        heaviest[item.nodeid.split("::")[0]] = min(heaviest.get(item.nodeid.split("::")[0], 2), TIERS[::-1].index(item.stash[_TIER]))
+    order = {module: k for k, module in enumerate(heaviest)}
+    items.sort(key=lambda item: (heaviest[item.nodeid.split("::")[0]], order[item.nodeid.split("::")[0]]))
 
 
 _TIER = pytest.StashKey[str]()
@@ -185,6 +193,20 @@ def pytest_configure(config: pytest.Config) -> None:
     # an INTERNALERROR; Python's own traceback format never parses the source.
     if sys.version_info[:3] < (3, 11, 8) and config.option.tbstyle == "auto":
         config.option.tbstyle = "native"
+    if not hasattr(config, "workerinput"):  # once, in the process that starts the workers
+        _compile_the_package()
+
+
+def _compile_the_package() -> None:
+    """Write the bytecode of every module of quadctl before a test runs. The subprocesses keep
+    PYTHONDONTWRITEBYTECODE where it is set, so a module this process never imports (the commands,
+    the CLI) would otherwise be compiled from source again in each of them: about 0.15 s a start on a
+    fresh clone, over hundreds of starts."""
+    import compileall
+
+    import quadctl
+
+    compileall.compile_dir(Path(quadctl.__file__).parent, quiet=1)
 
 
 @pytest.hookimpl(wrapper=True)

@@ -10,14 +10,25 @@ import pytest
 from quadctl.paper_values import DISPLAY_NAMES, TABLE2_ESI, TABLE3_IADU
 
 
+MEMBERS = 8
+
+
+def test_a_reproduction_flies_16_members_a_cell_unless_told():
+    import inspect
+
+    from quadctl.reproduce import run_reproduction
+
+    assert inspect.signature(run_reproduction).parameters["members"].default == 16
+
+
 @pytest.fixture(scope="module")
 def short_run(tmp_path_factory):
-    """A short reproduction: both scenarios and timings, every cell an ensemble of 16, flights cut at 2.5 s
-    (ESI over [2, 2.5) s), no figures, recordings or videos."""
+    """A short reproduction: both scenarios and timings, every cell an ensemble of MEMBERS (half the
+    reproduction's 16), flights cut at 2.5 s (ESI over [2, 2.5) s), no figures, recordings or videos."""
     from quadctl.reproduce import write_reproduction
 
     out = tmp_path_factory.mktemp("reproduce")
-    rep, path = write_reproduction(out, figures=False, recordings=False, videos=False, duration=2.5, processes=2)
+    rep, path = write_reproduction(out, figures=False, recordings=False, videos=False, duration=2.5, processes=2, members=MEMBERS)
     return rep, path
 
 
@@ -39,7 +50,7 @@ def test_tables_carry_both_laws_both_readings_the_run_and_ensemble_cells(short_r
     md = path.read_text()
     assert md == rep.markdown and "nan" not in md
     assert sorted(p.name for p in path.parent.iterdir()) == ["ensemble.csv", "tables.md"]  # no figures, recordings or videos
-    assert rep.members == 16
+    assert rep.members == MEMBERS and f"{MEMBERS} members per cell" in md
     # the run: date and versions once; the notes once, not under every table
     import mujoco
 
@@ -61,7 +72,7 @@ def test_tables_carry_both_laws_both_readings_the_run_and_ensemble_cells(short_r
     assert {f"{DISPLAY_NAMES[c]} textbook" for c in LAWS} <= set(rows)
     med, lo, hi, paper = re.match(r"\**([0-9.e-]+) \[([0-9.e-]+), ([0-9.e-]+)\] \(p ([0-9.e-]+)\)", rows["TSMC textbook"][1]).groups()
     e = rep.ensembles[("1", "zoh", "mujoco", "origin", "tsmc-textbook")]
-    assert e.size == 16 and float(med) == pytest.approx(e.median("esi_x"), rel=5e-3) and float(lo) <= float(med) <= float(hi)
+    assert e.size == MEMBERS and float(med) == pytest.approx(e.median("esi_x"), rel=5e-3) and float(lo) <= float(med) <= float(hi)
     assert float(paper) == TABLE2_ESI["1"]["tsmc"]["x"]
     assert "baselines textbook" in table2 and "NDOB-AFNTSM's place" in table2
     # both readings of eq. (15), every cell: 2 scenarios x 2 timings x 12 metrics
@@ -85,13 +96,13 @@ def test_ensemble_csv_has_every_flight_of_every_cell(short_run):
 
     rep, path = short_run
     rows = list(csv.DictReader((path.parent / "ensemble.csv").open()))
-    assert len(rows) == 16 * len(rep.ensembles)
+    assert len(rows) == MEMBERS * len(rep.ensembles)
     cells: dict[tuple, list] = {}
     for r in rows:
         cells.setdefault((r["scenario"], r["timing"], r["plant"], r["start"], r["key"]), []).append(r)
     assert set(cells) == set(rep.ensembles)
     for key, members in cells.items():
-        assert [int(m["member"]) for m in members] == list(range(16))
+        assert [int(m["member"]) for m in members] == list(range(MEMBERS))
         e = rep.ensembles[key]
         assert [float(m["esi_x"]) for m in members] == [m.metrics["esi_x"] for m in e.members]
         assert float(members[3]["start_offset_x"]) == 3 * 1e-9
