@@ -9,7 +9,7 @@ among the paper's methods in brackets).
 from __future__ import annotations
 
 from quadctl.batch import fly_many
-from quadctl.paper_values import DISPLAY_NAMES, PAPER_ORDER, TABLE2_ESI, TABLE3_IADU, TABLE3_IAU
+from quadctl.paper_values import PAPER_ORDER, TABLE2_ESI, TABLE3_IADU, TABLE3_IAU
 from quadctl.reproduce import TIMINGS
 
 CASES = [(s, t) for s in ("1", "2") for t in ("zoh", "fast")]

@@ -39,7 +39,6 @@ from quadctl.njit import njit
 from quadctl.bare import bare_loop_seconds
 from quadctl.controllers import CompiledController, controller_names
 from quadctl.flight.step import UNCOUNTED_OPTIONS
-from quadctl.model import build_model
 from quadctl.plant import make_plant
 from quadctl.plant.base import clamp_command
 from quadctl.runner import fly, nominal_params

@@ -50,7 +50,7 @@ MAX_FLIGHTS = 2_000_000
 
 def check_seed(seed: object, parameter: str = "seed") -> int:
     ok = isinstance(seed, numbers.Integral) and not isinstance(seed, bool) and 0 <= int(seed) <= MAX_SEED
-    require(ok, parameter, f"an integer in [0, 2**63 - 1]", seed)
+    require(ok, parameter, "an integer in [0, 2**63 - 1]", seed)
     return int(seed)  # type: ignore[arg-type]
 
 

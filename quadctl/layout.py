@@ -13,7 +13,10 @@ may write ``mem[L.sigma_x + i]``.
 from __future__ import annotations
 
 from collections import namedtuple
-from typing import Any
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    import numpy as np
 
 
 def index_layout(typename: str, names: tuple[str, ...]) -> Any:
@@ -28,7 +31,7 @@ def names_of(layout: Any) -> tuple[str, ...]:
     return tuple(layout._fields)
 
 
-def pack(layout: Any, values: dict[str, float]) -> "np.ndarray":
+def pack(layout: Any, values: dict[str, float]) -> np.ndarray:
     """The float64 array of ``layout`` filled from ``values`` by name (every name, and no other)."""
     import numpy as np
 

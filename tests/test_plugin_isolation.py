@@ -78,7 +78,7 @@ def test_plant_entry_point_that_is_not_callable_is_refused(plugins):
 
 
 def test_vehicle_model_path_outside_its_package_is_refused():
-    from quadctl.vehicles import Vehicle, get_vehicle, register_vehicle
+    from quadctl.vehicles import get_vehicle, register_vehicle
 
     paper = get_vehicle("paper")
     for name in ("../../etc/passwd", "/etc/passwd", "sub/quadrotor.xml", "..", ""):
@@ -87,7 +87,7 @@ def test_vehicle_model_path_outside_its_package_is_refused():
 
 
 def test_vehicle_model_file_missing_is_one_line(capsys):
-    from quadctl.vehicles import VEHICLES, Vehicle, get_vehicle, register_vehicle
+    from quadctl.vehicles import VEHICLES, get_vehicle, register_vehicle
 
     paper = get_vehicle("paper")
     register_vehicle(dataclasses.replace(paper, name="ghost", models={"body": "no_such_model.xml"}))

@@ -21,7 +21,6 @@ from quadctl.plant import make_plant
 from quadctl.stages import SensorStage
 from quadctl.runner import SensorNoise, fly, nominal_params
 from quadctl.scenarios import Piece, PiecewiseSignal, Sinusoid, get_scenario
-from quadctl.state import State
 
 SHORT = dataclasses.replace(get_scenario("1"), duration=1.0, transient=0.5)
 

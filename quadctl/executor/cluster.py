@@ -93,7 +93,7 @@ class ClusterStart:
                 _kill_fork_server(refuse_new=True)
             import atexit
 
-            import distributed.deploy.spec  # registers dask's exit handler (if the start had not yet)
+            import distributed.deploy.spec  # noqa: F401 - registers dask's exit handler (if the start had not yet)
 
             atexit.register(self._forget_half_built)  # so this one runs before it
         elif self.cluster is not None:

@@ -140,7 +140,7 @@ def _init_worker(parent: int) -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
     _die_with(parent)
-    import quadctl.runner  # the flight path, loaded before the first task
+    import quadctl.runner  # noqa: F401 - the flight path, loaded before the first task
 
 
 def _die_with(parent: int) -> None:

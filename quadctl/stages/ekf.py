@@ -36,7 +36,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from quadctl.frames import euler_rates_from_body_rates, euler_to_quat, quat_multiply, quat_to_euler
+from quadctl.frames import euler_rates_from_body_rates, quat_multiply, quat_to_euler
 from quadctl.errors import require
 from quadctl.layout import index_layout
 from quadctl.njit import njit

@@ -245,7 +245,6 @@ def open_study(config: StudyConfig, storage: str | Path):
 
 def run_study(config: StudyConfig, storage: str | Path, pool, *, progress: Callable[[int, int], None] | None = None) -> StudyOutcome:
     """Run (or resume) the study to ``config.trials`` candidates on ``pool``; return every candidate."""
-    from optuna.trial import TrialState
 
     with study_lock(storage):
         study = open_study(config, storage)

@@ -14,7 +14,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from quadctl.controllers import BUILTIN_CONTROLLERS, controller_names, make_gains
+from quadctl.controllers import BUILTIN_CONTROLLERS, make_gains
 from quadctl.controllers.fgtsmc import FuzzyScheduledGain
 from quadctl.controllers.functions import Switching, sig
 from quadctl.controllers.fuzzy import INPUT_SETS, FuzzyScheduler, FuzzySystem, Triangle, infer

@@ -70,7 +70,6 @@ class _AttitudeCommand(_RateCommand):
 
 
 def _hold(level_controller, plant, seconds):
-    from quadctl.frames import body_rates_from_euler_rates
     from quadctl.state import Reference
 
     ref = Reference(*([0.0] * 12))

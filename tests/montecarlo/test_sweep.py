@@ -18,10 +18,8 @@ import pandas as pd
 import pytest
 
 import quadctl.montecarlo as mc
-import quadctl.montecarlo.table
 from quadctl.bounds import WORKERS_PER_CORE, usable_cores
 from quadctl.cli import main
-from quadctl.controllers import controller_names
 from quadctl.errors import ConfigError
 from quadctl.montecarlo import (
     COLUMNS,

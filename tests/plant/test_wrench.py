@@ -7,7 +7,6 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from quadctl.frames import euler_to_quat
 from quadctl.plant import MujocoPlant
 from quadctl.runner import fly
 

@@ -18,7 +18,6 @@ import stat
 import pytest
 
 from quadctl.cli import main
-from quadctl.errors import ConfigError
 from quadctl.metrics import ESI_STATES
 from quadctl.tuning import flights as tuning_flights
 from quadctl.tuning.conditions import training_conditions
