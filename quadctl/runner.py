@@ -259,15 +259,16 @@ class Flight:
         """Why the flight flown one command at a time ended early (a :class:`FlightResult`'s failure), or None."""
         return self._failure
 
-    def result(self, controller: str = "policy") -> FlightResult:
+    def result(self, controller: str = "policy", gains: Any = None) -> FlightResult:
         """The :class:`FlightResult` of the control steps flown one command at a time so far, named
-        ``controller`` (what gave the commands); a failure keeps the steps before it, as a flight's does."""
+        ``controller`` (what gave the commands), with the ``gains`` it flew if any (they name its law);
+        a failure keeps the steps before it, as a flight's does."""
         stepper = self._stepping
         if stepper is None:
             raise ConfigError("result() is of a flight flown one command at a time: call begin() and step() first (run() returns its own result)")
         m = self._k
         loop = {"compiled": stepper.compiled, "whole_flight": False, "python_parts": stepper.why, "stepped": True}
-        return self._result(stepper.bound.record[:m], m, self._failure, every=1, controller=controller, gains=None, signal_spec=(), loop=loop,
+        return self._result(stepper.bound.record[:m], m, self._failure, every=1, controller=controller, gains=gains, signal_spec=(), loop=loop,
                             wall=wallclock.perf_counter() - self._step_began, compile_s=0.0, cpu=0.0, extra={})  # fmt: skip
 
     def _measured(self, k: int) -> np.ndarray:

@@ -18,20 +18,16 @@ disturbances, the policy's signals, status and failure, info), so metrics, figur
 from __future__ import annotations
 
 import dataclasses
-import json
 import math
 import time as wallclock
 from collections.abc import Callable, Mapping
 from typing import Any
 
 import dm_env
-import mujoco
 import numpy as np
 
-import quadctl
 from quadctl.controllers import CompiledController, Controller, make_controller, vehicle_gains
 from quadctl.errors import CommandError, ConfigError, require
-from quadctl.gains import gains_dict
 from quadctl.model import PAPER_TIMESTEP
 from quadctl.params import VehicleParams
 from quadctl.result import FlightResult
@@ -206,95 +202,62 @@ def random_policy(env: Any, *, seed: int = 0) -> RandomPolicy:
 
 def record_episode(env: Any, policy: Callable[[Any], Any], *, name: str | None = None) -> FlightResult:
     """Fly one episode of ``env`` (from :func:`quadctl.env.load`) with ``policy`` and return it as the
-    :class:`FlightResult` a flight returns: sample k holds the state at t_k, the policy's action
-    (``commands``), the inputs applied over the step (``applied``), the disturbance at t_k and the
-    policy's ``signals()``. A diverged episode keeps the samples before its failure, as a flight does;
-    a NaN action ends it with the flight's ``command U<i> is NaN`` failure."""
+    :class:`FlightResult` a flight returns: the environment's flight's own result
+    (:meth:`quadctl.runner.Flight.result`: sample k holds the state at t_k, the command flown over the
+    step, the inputs applied, the disturbance at t_k; the spec, the draws and the law in ``info``) with
+    the policy's ``signals()``, and, at a command level other than the wrench (``load(...,
+    action="rates")``), the policy's actions as the signals ``action_<name>`` beside the wrench they
+    were completed into. A diverged episode keeps the samples before its failure, as a flight does; a
+    NaN action ends it with the flight's ``command U<i> is NaN`` failure."""
     from quadctl.env.task import TrackingTask
 
-    task = env.task
-    if not isinstance(task, TrackingTask):
+    task, flight = env.task, getattr(env.physics, "flight", None)
+    if not isinstance(task, TrackingTask) or flight is None:
         raise ConfigError(f"record_episode needs an environment from quadctl.env.load, got a task {type(task).__name__}")
-    spec = tuple(getattr(policy, "signal_spec", ()) or ())
-    signals_of = getattr(policy, "signals", None) if spec else None
-    n = task.steps
-    states, commands, applied = np.zeros((n, 12)), np.zeros((n, 4)), np.zeros((n, 4))
+    level = getattr(task, "level", "wrench")
+    own = tuple(getattr(policy, "signal_spec", ()) or ())
+    signals_of = getattr(policy, "signals", None) if own else None
+    actions = tuple(Signal(f"action_{c}", None, None, unit) for c, unit in zip(*_ACTIONS[level])) if level != "wrench" else ()
+    spec, n = own + actions, task.steps
     signals = np.zeros((n, len(spec)))
     began, cpu_began = wallclock.perf_counter(), wallclock.process_time()
     step = env.reset()
-    failure: dict | None = task.failure
     k, total = 0, 0.0
-    if failure is None:
+    if task.failure is None:
         while True:
-            obs = step.observation
-            states[k, 0:3], states[k, 3:6], states[k, 6:9], states[k, 9:12] = obs["position"], obs["euler"], obs["velocity"], obs["euler_rates"]
             action = np.asarray(policy(step), dtype=np.float64)
-            commands[k] = action
             if signals_of is not None:
-                signals[k] = signals_of()
+                signals[k, : len(own)] = signals_of()
+            if actions:
+                signals[k, len(own) :] = action
             try:
                 step = env.step(action)
-            except CommandError as exc:  # a NaN action: the flight's failure, this sample dropped
-                failure = {"time": exc.time, "quantity": exc.quantity, "message": str(exc)}
+            except CommandError:  # a NaN action: the flight's failure, this sample dropped
                 break
-            applied[k] = step.observation["applied"]
             total += float(step.reward)
             k += 1
             if step.last():
-                failure = task.failure
-                if task.failed_in_physics:  # MuJoCo reset itself during this step: a flight drops the sample
-                    k -= 1
                 break
-    wall = wallclock.perf_counter() - began
-    cpu = wallclock.process_time() - cpu_began
-    m = k
-    substeps = task.substeps
-    options = dict(getattr(env, "options", {}))
-    label = name or getattr(policy, "name", None) or type(policy).__name__
+    wall, cpu = wallclock.perf_counter() - began, wallclock.process_time() - cpu_began
+    label = str(name or getattr(policy, "name", None) or type(policy).__name__)
     gains = getattr(policy, "gains", None)
-    return FlightResult(
-        controller=str(label),
-        scenario=task.scenario.name,
-        plant=task.plant,
-        dt=task.control_dt,
-        time=task.time[:m].copy(),
-        references=task.references[:m].copy(),
-        disturbances=task.disturbances[: m * substeps : substeps, :6].copy(),
-        states=states[:m].copy(),
-        commands=commands[:m].copy(),
-        applied=applied[:m].copy(),
-        signals=signals[:m].copy(),
-        signal_spec=spec,
-        status="ok" if failure is None else "diverged",
-        failure=failure,
-        info={
-            **{
-                key: options[key]
-                for key in ("seed", "start", "inertia_variation", "mass_variation", "disturbance_scale", "disturbance_time_shift", "start_offset")
-                if key in options
-            },  # fmt: skip
-            "sensor_noise": {"position": 0.0, "attitude": 0.0, "velocity": 0.0, "rate": 0.0},
-            "faults": [],
-            "stages": {"sensor": [], "actuator": [], "environment": list(task.stages)},
-            "gains": gains_dict(gains) if dataclasses.is_dataclass(gains) else None,
-            "loop": {"compiled": False, "whole_flight": False, "python_parts": ["policy: flown through quadctl.env (dm_control Environment)"]},
-            "physics_dt": task.physics_dt,
-            "control_dt": task.control_dt,
-            "vehicle": _plain(dataclasses.asdict(env.vehicle)) if getattr(env, "vehicle", None) is not None else None,
-            "nominal": _plain(dataclasses.asdict(env.nominal)) if getattr(env, "nominal", None) is not None else None,
-            "steady_windows": [list(w) for w in task.scenario.steady_windows()],
-            "duration": task.scenario.duration,
-            "wall_s": wall,
-            "compile_s": 0.0,
-            "cpu_s": cpu,
-            "env": {"policy": str(label), "return": total, "steps": m, "reward": dataclasses.asdict(task.reward), "preview": list(task.preview)},
-            "versions": {"quadctl": quadctl.__version__, "mujoco": mujoco.__version__, "numpy": np.__version__},
-        },
-    )
+    flown = flight.result(controller=label, gains=gains if dataclasses.is_dataclass(gains) else None)
+    m = len(flown.time)
+    info = {
+        **flown.info,
+        "loop": {"compiled": False, "whole_flight": False, "python_parts": ["policy: flown through quadctl.env (dm_control Environment)"]},
+        "wall_s": wall,
+        "cpu_s": cpu,
+        "env": {"policy": label, "action": level, "return": total, "steps": m, "reward": dataclasses.asdict(task.reward), "preview": list(task.preview)},
+    }
+    return dataclasses.replace(flown, signals=signals[:m].copy(), signal_spec=spec, info=info)
 
 
-def _plain(obj: Any) -> Any:
-    return json.loads(json.dumps(obj))
+#: The action channels of each command level other than the wrench (quadctl.env.levels), and their units.
+_ACTIONS = {
+    "rates": (("U1", "p_d", "q_d", "r_d"), ("N", "rad/s", "rad/s", "rad/s")),
+    "attitude": (("U1", "phi_d", "theta_d", "psi_d"), ("N", "rad", "rad", "rad")),
+}
 
 
 __all__ = ["policy", "vector_policy", "random_policy", "record_episode", "ControllerPolicy", "RandomPolicy", "VectorPolicy"]

@@ -487,7 +487,10 @@ def test_mujoco_resetting_itself_and_legacy_step_are_the_flights():
     assert_same_flight(episode, flight)
     env = qe.load(SHORT, legacy_step=True)
     assert env.physics.legacy_step
-    assert_same_flight(qe.record_episode(env, qe.policy("ndob-afntsm", env=env)), fly("ndob-afntsm", SHORT))
+    episode, flight = qe.record_episode(env, qe.policy("ndob-afntsm", env=env)), fly("ndob-afntsm", SHORT)
+    assert_same_flight(episode, flight)
+    assert episode.info["law"] == flight.info["law"] and episode.info["law"]["eq15"] == "continuous"  # which law and reading flew
+    assert episode.info["spec"] == {**flight.info["spec"], "controller": episode.info["spec"]["controller"]}
 
 
 class _PythonPid(Pid):

@@ -60,3 +60,31 @@ def test_bad_levels_are_refused():
     env.reset()
     with pytest.raises(ConfigError, match="action must be 4 values at the rates level"):
         env.step(np.zeros(3))
+
+
+def test_a_rates_episode_records_the_wrench_flown_and_the_actions_given():
+    """record_episode at the rates level: ``commands`` are the wrench the inner loop completed (what
+    the flight flew, within eq. (76)'s limits), the policy's actions are the ``action_*`` signals, and
+    the info is the flight's own (its spec, which names the seed)."""
+    env = quadctl.env.load("2", action="rates", duration=2.5, seed=3)
+    hover = env.nominal.mass * env.nominal.gravity
+
+    def policy(step):
+        return np.array([hover, 0.0, 0.0, 0.5 * step.observation["time"][0]])
+
+    episode = quadctl.env.record_episode(env, policy, name="ramp")
+    n = len(episode.time)
+    assert n == env.task.steps and episode.status == "ok"
+    names = [s.name for s in episode.signal_spec]
+    assert names == ["action_U1", "action_p_d", "action_q_d", "action_r_d"]
+    np.testing.assert_array_equal(episode.signals[:, 3], 0.5 * episode.time)
+    np.testing.assert_array_equal(episode.signals[:, 0], hover)
+    lower, upper = env.physics.limits
+    assert np.all((episode.applied >= lower) & (episode.applied <= upper))
+    assert not np.allclose(episode.commands[:, 3], episode.signals[:, 3])  # a yaw torque, not the rate asked for
+    assert episode.info["env"]["action"] == "rates" and episode.info["law"]["controller"] == "ramp"
+    assert episode.info["spec"]["seed"] == 3 and episode.info["spec"]["duration"] == 2.5
+    # the same flight again: the env's flight's numbers, bit for bit
+    again = quadctl.env.record_episode(env, policy, name="ramp")
+    np.testing.assert_array_equal(again.states, episode.states)
+    np.testing.assert_array_equal(again.commands, episode.commands)
