@@ -384,8 +384,8 @@ def load(
     spec's controller, gains, sensor and actuator stages do not apply (refused if given); ``plant`` is
     "mujoco" (disturbances through ``xfrc_applied``), "mujoco-generalized" (``qfrc_applied``) or
     "analytic" (eq. (6) with RK4, :class:`~quadctl.env.physics.Eq6Physics`);
-    ``stages``: environment stages only, wind and pushes, added to the disturbances after the
-    scenario's own ``world`` as a flight adds them. Beside the spec: ``preview`` (s ahead in
+    ``stages``: environment stages only, wind and pushes (a push by event too, acting in every step as
+    in a flight), added to the disturbances after the scenario's own ``world`` as a flight adds them. Beside the spec: ``preview`` (s ahead in
     ``reference_preview``) and ``reward`` (:class:`Reward`); ``flat_observation`` and ``legacy_step``
     are dm_control's ``Environment`` options. ``legacy_step`` (dm_control's default True) adds an
     ``mj_step1`` after each step, which brings MuJoCo's derived position and velocity fields (``xpos``,
@@ -428,11 +428,6 @@ def environment(spec: FlightSpec, *, preview: Sequence[float] = PREVIEW, reward:
         if not isinstance(stage, EnvironmentStage):
             raise ConfigError(f"stages of quadctl.env must be environment stages (wind, pushes; quadctl.stages), got {stage!r}: "
                               "what a policy sees and commands is the policy's own")  # fmt: skip
-    stages = (*world, *spec.stages)
-    for stage in stages:
-        if getattr(stage, "in_step", False):
-            raise ConfigError(f"quadctl.env flies environment stages that act before the episode (wind, timed pushes); {stage.describe()} "
-                              "reacts to the flight in every step: fly it with quadctl.fly")  # fmt: skip
     from quadctl.plant.mujoco_plant import pictured
     from quadctl.runner import Flight
 

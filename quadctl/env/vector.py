@@ -264,6 +264,10 @@ class TrackVectorEnv(VectorEnv):
         spec, options = env_spec(scenario, seed, load_kwargs)
         first = load(spec, **options)  # sub-environment 0, built as the single environment builds it: every bound checked once
         task = first.task
+        for stage, _, _ in first.physics.flight.prepared["environment"]:
+            if getattr(stage, "in_step", False):  # the vector kernel plays the stages' tables; this one acts in every step
+                raise ConfigError(f"the vector environment flies environment stages that act before the episode (wind, timed pushes); "
+                                  f"{stage.describe()} reacts to the flight in every step: fly it in quadctl.env.load's environment")  # fmt: skip
         per_vehicle_tables = bool(task.stages)  # environment stages are drawn from each vehicle's seed
         self.plant = spec.plant
         self._eq6 = PLANTS[spec.plant] == "eq6"

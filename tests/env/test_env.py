@@ -493,6 +493,20 @@ def test_mujoco_resetting_itself_and_legacy_step_are_the_flights():
     assert episode.info["spec"] == {**flight.info["spec"], "controller": episode.info["spec"]["controller"]}
 
 
+def test_a_push_by_event_is_flown_as_fly_flies_it():
+    """A push that reacts to the flight (EventPush: from the first step within 0.2 m of the start)
+    acts in the environment's steps as in the flight's, bit for bit; without it the flight differs."""
+    from quadctl.env.vector import TrackVectorEnv
+    from quadctl.stages import EventPush
+
+    push = (EventPush((1.0, 1.0, 3.0), 0.2, 0.5, force=(3.0, 0.0, 0.0)),)
+    episode, flight = fly_both("pid", stages=push, start="reference")
+    assert_same_flight(episode, flight)
+    assert np.abs(flight.states - fly("pid", SHORT, start="reference").states).max() > 0.1  # the push moved it
+    with pytest.raises(ConfigError, match=r"the vector environment .* EventPush\(near=\(1\.0, 1\.0, 3\.0\).* reacts to the flight"):
+        TrackVectorEnv(2, SHORT, stages=push)
+
+
 class _PythonPid(Pid):
     """PID flown through Python methods (fly's Python step); NaN thrust after 1 s when ``nan``."""
 
