@@ -11,7 +11,8 @@ result (.npz) files. The property, for every case:
 
 The CLI runs in-process (``quadctl.cli.main``) with flights of at most a few seconds, examples are
 derandomized (the same cases in every run, so CI is reproducible) and bounded so the file runs in
-about a minute. ``FUZZ_CASES`` counts the cases run (printed with ``-s``).
+about a minute. Each test's ``max_examples`` is its number of cases;
+``--hypothesis-show-statistics`` prints how many each ran.
 """
 
 from __future__ import annotations
@@ -24,7 +25,6 @@ import os
 import tempfile
 import warnings
 import zipfile
-from collections import Counter
 from pathlib import Path
 
 import numpy as np
@@ -38,7 +38,6 @@ from quadctl.result import FlightResult
 from quadctl.scenarios import Scenario
 from quadctl.scenarios.files import loads_scenario
 
-FUZZ_CASES: Counter[str] = Counter()  # examples executed (hypothesis's generation and, after a failure, its shrinking)
 FUZZ = settings(deadline=None, derandomize=True, database=None, suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
 
 
@@ -162,7 +161,6 @@ def _resolve(argv: list[str], where: dict[str, Path]) -> list[str]:
 @settings(FUZZ, max_examples=100)
 @given(argv=fly_command())
 def test_fuzz_fly_command_lines(argv, workspace):
-    FUZZ_CASES["fly command lines"] += 1
     folder = workspace["folder"]
     argv = _resolve(argv, workspace)
     target = Path(argv[argv.index("--save") + 1]) if "--save" in argv else None
@@ -183,8 +181,6 @@ def test_fuzz_fly_command_lines(argv, workspace):
 def test_fuzz_compare_and_reproduce_command_lines(argv, workspace, monkeypatch):
     """compare and reproduce refuse bad options with one line; a valid compare flies 2.5 s flights."""
     import quadctl.reproduce as reproduce
-
-    FUZZ_CASES["compare/reproduce command lines"] += 1
 
     def valid(**kwargs):
         raise _ValidReproduce  # a valid reproduce takes minutes: its checks passed, that is the case
@@ -269,7 +265,6 @@ def scenario_text(draw) -> str:
 @settings(FUZZ, max_examples=400)
 @given(text=scenario_text())
 def test_fuzz_scenario_texts(text):
-    FUZZ_CASES["scenario texts"] += 1
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         try:
@@ -285,7 +280,6 @@ def test_fuzz_scenario_texts(text):
 @settings(FUZZ, max_examples=30)
 @given(text=scenario_text())
 def test_fuzz_scenario_files_through_the_cli(text, tmp_path_factory):
-    FUZZ_CASES["scenario files via fly"] += 1
     path = tmp_path_factory.mktemp("scen") / "fuzz.toml"
     path.write_text(text)
     code, out, err = run(["fly", "--controller", "pid", "--scenario", str(path), "--duration", "2.5", "--json"])
@@ -350,7 +344,6 @@ def good_result(workspace) -> None:
 @settings(FUZZ, max_examples=300)
 @given(data=st.data())
 def test_fuzz_result_files(data, good_result, tmp_path_factory):
-    FUZZ_CASES["result files"] += 1
     path = tmp_path_factory.mktemp("npz") / "fuzz.npz"
     content = data.draw(result_file(_GOOD["npz"]))
     path.write_bytes(content)
@@ -434,7 +427,6 @@ def _tune_outputs(argv: list[str]) -> set[Path]:
 @settings(FUZZ, max_examples=40)
 @given(argv=tune_command())
 def test_fuzz_tune_command_lines(argv, tune_places, fake_flights):
-    FUZZ_CASES["tune command lines"] += 1
     folder = tune_places["folder"]
     argv = _resolve(argv, tune_places)
     before = snapshot(folder)
@@ -467,7 +459,6 @@ def rank_places(workspace) -> dict[str, Path]:
                                       "--samples", "1", "0", "-1", "x", "--out", "OUT", "--scheduler", "serial", "bogus", "--workers", "0",
                                       "--bogus"]), max_size=6))  # fmt: skip
 def test_fuzz_rank_command_lines(argv, rank_places, fake_flights):
-    FUZZ_CASES["rank command lines"] += 1
     folder = rank_places["folder"]
     argv = ["rank", *_resolve(argv, rank_places)]
     for option, value in (("--studies", "STUDIES"), ("--out", "OUT"), ("--samples", "1"), ("--scheduler", "serial")):
@@ -490,7 +481,6 @@ def test_fuzz_rank_command_lines(argv, rank_places, fake_flights):
 def test_fuzz_view_command_lines(argv, workspace, monkeypatch):
     """view without a display: every case ends in one line (the bad option's, or "no display"),
     whatever the options; no window opens."""
-    FUZZ_CASES["view command lines"] += 1
     monkeypatch.delenv("DISPLAY", raising=False)
     monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
     folder = workspace["folder"]
@@ -513,7 +503,6 @@ def test_fuzz_env_load_keywords(kwargs):
     """quadctl.env.load's keywords: an environment that steps, or one ConfigError line; nothing else."""
     import quadctl.env as env
 
-    FUZZ_CASES["env.load keywords"] += 1
     kwargs = {"duration": 2.5, **kwargs}
     with warnings.catch_warnings():
         warnings.simplefilter("error")
@@ -526,11 +515,3 @@ def test_fuzz_env_load_keywords(kwargs):
         step = e.reset()
         assert step.observation
         e.step(np.zeros(4))
-
-
-def test_fuzz_case_count_is_reported(capsys):
-    """Runs last in this file: the number of cases run (shown with -s; the report quotes it)."""
-    total = sum(FUZZ_CASES.values())
-    with capsys.disabled():
-        print(f"\nfuzz cases run: {total} ({', '.join(f'{k}: {v}' for k, v in FUZZ_CASES.items())})")
-    assert total == 0 or total >= 100

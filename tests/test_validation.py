@@ -85,7 +85,7 @@ CASES = [
     ("physics_dt nan", lambda: fly("ndob-afntsm", SHORT, physics_dt=math.nan), "physics_dt must be in [1e-06, 0.1] s, got nan"),
     ("disturbance scale", lambda: fly("ndob-afntsm", SHORT, disturbance_scale=-1.0), "disturbance_scale must be >= 0 and finite, got -1.0"),
     ("start offset", lambda: fly("ndob-afntsm", SHORT, start_offset=(0.0,) * 5), "start_offset must be 6 finite values"),
-    ("sensor noise", lambda: SensorNoise(attitude=-0.1), "sensor_noise.attitude must be >= 0 and finite, got -0.1"),
+    ("sensor noise", lambda: SensorNoise(attitude=-0.1), "sensor_noise.attitude must be in [0, 1e+06] (a sensor's noise figure in its SI unit), got -0.1"),
 ]
 
 

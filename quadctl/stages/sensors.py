@@ -23,6 +23,7 @@ from quadctl.njit import njit
 from quadctl.bounds import MAX_LATENCY_STEPS
 from quadctl.errors import UnknownNameError, require
 from quadctl.stages.base import FlightContext, SensorStage
+from quadctl.stages.bus import check_density
 from quadctl.state import STATE_FIELDS
 
 #: The seed stream of sensor noise, np.random.default_rng([seed, NOISE_STREAM]): its own, so the
@@ -57,8 +58,7 @@ class SensorNoise(SensorStage):
 
     def __post_init__(self) -> None:
         for name in ("position", "attitude", "velocity", "rate"):
-            value = getattr(self, name)
-            require(math.isfinite(value) and value >= 0.0, f"sensor_noise.{name}", ">= 0 and finite", value)
+            check_density(f"sensor_noise.{name}", getattr(self, name))
 
     @property
     def any(self) -> bool:
@@ -88,8 +88,7 @@ class SensorDrift(SensorStage):
 
     def __post_init__(self) -> None:
         for name in ("position", "attitude", "velocity", "rate"):
-            value = getattr(self, name)
-            require(math.isfinite(value) and value >= 0.0, f"sensor_drift.{name}", ">= 0 and finite", value)
+            check_density(f"sensor_drift.{name}", getattr(self, name))
 
     def prepare(self, flight: FlightContext) -> tuple[np.ndarray, np.ndarray]:
         rng = np.random.default_rng([flight.seed, DRIFT_STREAM, flight.position])

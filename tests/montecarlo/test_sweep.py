@@ -407,7 +407,7 @@ def test_montecarlo_sample_prints_the_row_of_the_sweep(serial_table, capsys):
         (["montecarlo", "--start-offset", "-1"], "start_offset must be >= 0 m"),
         (["montecarlo", "--attitude-offset", "2"], "attitude_offset must be in [0, pi/2) rad, got 2.0"),
         (["montecarlo", "--sensor-noise", "0.1,0.2"], "sensor_noise must be a SensorNoise, a mapping or 4 values"),
-        (["montecarlo", "--sensor-noise", "rate=-1"], "sensor_noise.rate must be >= 0 and finite, got -1.0"),
+        (["montecarlo", "--sensor-noise", "rate=-1"], "sensor_noise.rate must be in [0, 1e+06] (a sensor's noise figure in its SI unit), got -1.0"),
         (["montecarlo", "--scheduler", "everywhere"], 'scheduler must be "serial", "threads", "processes", "local" or an address'),
         (["montecarlo", "--workers", "0"], f"--workers must be an integer in [1, {WORKER_LIMIT}] ({WORKERS_PER_CORE} x the {usable_cores()} usable cores"),
         (["montecarlo", "--workers", "100000"], f"--workers must be an integer in [1, {WORKER_LIMIT}]"),
