@@ -19,8 +19,17 @@ ROOT = Path(__file__).resolve().parent.parent
 
 
 def without(modules: list[str], code: str, cwd: Path) -> subprocess.CompletedProcess:
-    """Run ``code`` in a fresh interpreter where none of ``modules`` can be imported."""
-    prelude = f"import sys\nfor _m in {modules!r}:\n    sys.modules[_m] = None\n"
+    """Run ``code`` in a fresh interpreter where none of ``modules`` is installed: importing one (or a
+    submodule) raises ModuleNotFoundError, as an absent package does (``sys.modules[name] = None``
+    would not: pyarrow's probe for pandas reads such a None as a module and fails)."""
+    prelude = (
+        "import importlib.abc, sys\n"
+        "class _Absent(importlib.abc.MetaPathFinder):\n"
+        "    def find_spec(self, name, path=None, target=None):\n"
+        f"        if name.partition('.')[0] in {set(modules)!r}:\n"
+        "            raise ModuleNotFoundError(f'No module named {name!r}', name=name)\n"
+        "sys.meta_path.insert(0, _Absent())\n"
+    )
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")]).rstrip(os.pathsep)}
     return subprocess.run([sys.executable, "-c", prelude + code], cwd=cwd, env=env, capture_output=True, text=True, timeout=600)
 
@@ -109,6 +118,7 @@ def test_the_main_job_needs_no_extra(tmp_path):
     )
     proc = without(["optuna", "dask", "distributed", "pandas", "gymnasium"], code, tmp_path)
     assert proc.returncode == 0, proc.stderr
+    assert "Warning" not in proc.stderr, proc.stderr  # the recordings' blueprint too (rerun's arrow arrays, no pandas)
     assert proc.stdout.strip().splitlines()[-1] == "[]"
     written = {p.name for p in (tmp_path / "out").iterdir()}
     assert {"tables.md", "figures", "scenario1_ndob-afntsm.rrd", "scenario1_all_methods.rrd"} <= written, written
