@@ -504,7 +504,10 @@ def test_soak_a_sweep_interrupted_by_sigint_sigterm_and_sigkill_ends_with_the_un
         # 128 + N, or ended by N itself (which a shell reports as 128 + N: Python exits so when the
         # signal comes again during its own shutdown); 0: the sweep finished just before the signal
         assert proc.returncode in (128 + sig, -sig, 0), (sig, proc.returncode, err)
-        if sig != signal.SIGKILL and proc.returncode != 0:
+        if sig != signal.SIGKILL and proc.returncode == -sig and not err:
+            # the signal came after the command had returned, during the interpreter's exit: its work is done
+            assert (out / "summary.md").is_file() and len(pd.read_parquet(out / "results.parquet")) == 2 * runs, (sig, err)
+        elif sig != signal.SIGKILL and proc.returncode != 0:
             assert "quadctl: interrupted; " in err and "Traceback" not in err, err
         assert wait_gone(below, 10.0) == [], f"processes left after {sig.name}"
         if (out / "sweep.lock").exists():  # the lock went with the process, whatever killed it
