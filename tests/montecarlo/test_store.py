@@ -472,8 +472,10 @@ SOAK_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGKILL, signal.SIGTERM, s
 
 
 # (scheduler, samples per controller, the latest moment of a signal after the sweep holds its lock, s):
-# threads have no cluster to start and fly the 3 s flights ~15 times faster, so their sweep is longer
-SOAK_RUNS = {"local": (30, 4.0), "threads": (300, 1.5)}
+# a local sweep of 120 flights ends about 3 s after it takes its lock (most of it the cluster's
+# start), so a signal within 2.5 s finds it starting or flying; threads have no cluster to start and
+# fly the 3 s flights ~15 times faster, so their sweep is longer
+SOAK_RUNS = {"local": (60, 2.5), "threads": (300, 1.5)}
 
 
 @pytest.mark.soak
