@@ -206,7 +206,7 @@ def _compile_the_package() -> None:
 
     import quadctl
 
-    compileall.compile_dir(Path(quadctl.__file__).parent, quiet=1)
+    compileall.compile_dir(Path(quadctl.__file__).parent, quiet=2)  # a folder this user cannot write: nothing to say
 
 
 @pytest.hookimpl(wrapper=True)
