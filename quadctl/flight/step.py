@@ -261,20 +261,36 @@ def python_steps(parts: StepParts) -> Any:
     return ns["flight_steps"]
 
 
+def _cache_key(parts: StepParts, *, with_controller: bool) -> tuple:
+    """What a compiled step or loop is built from, for the process's caches: the shape and every
+    kernel (the controller's only where its slot is compiled in)."""
+    controller = (parts.controller,) if with_controller else ()
+    return (parts.shape, *(getattr(parts, n) for n in (*_PLANT_PARTS, "physics")), *controller, *(getattr(parts, slot.field) for slot in SLOTS),
+            parts.samplers)  # fmt: skip
+
+
+def _bindings(parts: StepParts) -> tuple[dict[str, Any], dict[str, tuple[str, str]] | None]:
+    """The kernels the generated source names, and the import path of each; None for the paths when
+    some kernel has none (a closure, a kernel made at run time): then no file can import the step,
+    and it is compiled in memory, uncached."""
+    bindings = {k: v for k, v in parts.namespace().items() if v is not None}
+    imports = {name: _import_path(fn) for name, fn in bindings.items()}
+    return bindings, (imports if all(path is not None for path in imports.values()) else None)  # type: ignore[return-value]
+
+
 def compiled_steps(parts: StepParts) -> tuple[Any, bool]:
     """(flight_steps, new): :func:`steps_source` compiled with numba for this combination of kernels,
     as :func:`compiled_step` builds the loop (once per process; from the disk cache when every
     kernel is importable by name). ``parts.physics`` must be a kernel."""
-    key = (parts.shape, *(getattr(parts, n) for n in (*_PLANT_PARTS, "physics")), *(getattr(parts, slot.field) for slot in SLOTS), parts.samplers)
+    key = _cache_key(parts, with_controller=False)
     with _COMPILING:
         built = _STEPS.get(key)
         if built is not None:
             return built, False
-        bindings = {k: v for k, v in parts.namespace().items() if v is not None}
-        imports = {name: _import_path(fn) for name, fn in bindings.items()}
+        bindings, imports = _bindings(parts)
         cached = None
-        if all(path is not None for path in imports.values()):
-            cached = _cached_source(steps_source(parts.shape, decorate="@njit(cache=True, nogil=True)"), bindings, imports)  # type: ignore[arg-type]
+        if imports is not None:
+            cached = _cached_source(steps_source(parts.shape, decorate="@njit(cache=True, nogil=True)"), bindings, imports)
         if cached is not None:
             module, new = cached
             steps = module.flight_steps
@@ -422,13 +438,7 @@ def compiled_step(parts: StepParts) -> tuple[Any, Any | None, bool]:
     process; from the disk cache when every kernel is importable by name). flight_loop is None when
     the plant has no physics kernel: then the loop runs as Python around the compiled step. ``new``:
     numba will compile them now (nothing on disk yet), not just load them."""
-    key = (
-        parts.shape,
-        *(getattr(parts, n) for n in (*_PLANT_PARTS, "physics")),
-        parts.controller,
-        *(getattr(parts, slot.field) for slot in SLOTS),
-        parts.samplers,
-    )
+    key = _cache_key(parts, with_controller=True)
     built = _COMPILED.get(key)
     if built is not None:
         return (*built, False)
@@ -445,11 +455,10 @@ def _build_compiled(parts: StepParts) -> tuple[Any, Any | None, bool]:
     from numba import njit
 
     with_loop = parts.physics is not None
-    bindings = {k: v for k, v in parts.namespace().items() if v is not None}
-    imports = {name: _import_path(fn) for name, fn in bindings.items()}
+    bindings, imports = _bindings(parts)
     counted = not all(_is_quadctl_kernel(fn) for fn in bindings.values())
-    if all(path is not None for path in imports.values()):
-        cached = _cached_module(parts.shape, bindings, imports, with_loop, counted)  # type: ignore[arg-type]
+    if imports is not None:
+        cached = _cached_module(parts.shape, bindings, imports, with_loop, counted)
         if cached is not None:
             module, new = cached
             return module.control_step, getattr(module, "flight_loop", None), new
