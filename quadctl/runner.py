@@ -188,7 +188,8 @@ class Flight:
         loop = {"compiled": out.compiled, "whole_flight": out.whole_flight, "python_parts": out.python_parts}
         extra = {} if tap is None else {"accumulated_metrics": _accumulated(out.metrics_acc, tap)}
         if len(kept) < len(ctrl.signal_spec):
-            extra["signals_not_kept"] = [[s.name, s.role] for i, s in enumerate(ctrl.signal_spec) if i not in set(kept.tolist())]
+            kept_set = set(kept.tolist())
+            extra["signals_not_kept"] = [[s.name, s.role] for i, s in enumerate(ctrl.signal_spec) if i not in kept_set]
         return self._result(out.record[: out.rows], out.samples, out.failure, every=record_every, controller=ctrl.name or type(ctrl).__name__,
                             gains=self.flown_gains, signal_spec=tuple(ctrl.signal_spec[i] for i in kept), loop=loop, wall=wall, compile_s=out.compile_s,
                             cpu=wallclock.process_time() - cpu_began, extra=extra)  # fmt: skip

@@ -157,14 +157,18 @@ def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item
         if item.get_closest_marker(tier) is None:
             item.add_marker(getattr(pytest.mark, tier))
         item.stash[_TIER] = tier
+
     # Modules with system tests first, then those with flights, each module's tests together (its
     # module fixtures set up once): the long tests start early, and pytest-xdist's workers end on
     # short ones, neither waiting long for the other's last test.
-    heaviest: dict[str, int] = {}
+    def module(item: pytest.Item) -> str:
+        return item.nodeid.split("::")[0]
+
+    heaviest: dict[str, int] = {}  # module -> 0 (has system tests), 1 (flights), 2 (unit only)
     for item in items:
-        heaviest[item.nodeid.split("::")[0]] = min(heaviest.get(item.nodeid.split("::")[0], 2), TIERS[::-1].index(item.stash[_TIER]))
-    order = {module: k for k, module in enumerate(heaviest)}
-    items.sort(key=lambda item: (heaviest[item.nodeid.split("::")[0]], order[item.nodeid.split("::")[0]]))
+        heaviest[module(item)] = min(heaviest.get(module(item), 2), TIERS[::-1].index(item.stash[_TIER]))
+    order = {name: k for k, name in enumerate(heaviest)}
+    items.sort(key=lambda item: (heaviest[module(item)], order[module(item)]))
 
 
 _TIER = pytest.StashKey[str]()

@@ -22,7 +22,13 @@ from quadctl.errors import ConfigError
 from quadctl.state import REFERENCE
 
 
-_NAMES = {"wrench": "U1,U2,U3,U4", "rates": "U1,p_d,q_d,r_d", "attitude": "U1,phi_d,theta_d,psi_d"}
+#: Each level's action channels and their units (the action spec's name, an episode's action signals).
+ACTION_CHANNELS = {
+    "wrench": (("U1", "U2", "U3", "U4"), ("N", "N m", "N m", "N m")),
+    "rates": (("U1", "p_d", "q_d", "r_d"), ("N", "rad/s", "rad/s", "rad/s")),
+    "attitude": (("U1", "phi_d", "theta_d", "psi_d"), ("N", "rad", "rad", "rad")),
+}
+_NAMES = {level: ",".join(channels) for level, (channels, _) in ACTION_CHANNELS.items()}
 _MAX_RATE = [INNER_PARAMS.max_rate_x, INNER_PARAMS.max_rate_y, INNER_PARAMS.max_rate_z]
 
 

@@ -209,6 +209,7 @@ def record_episode(env: Any, policy: Callable[[Any], Any], *, name: str | None =
     action="rates")``), the policy's actions as the signals ``action_<name>`` beside the wrench they
     were completed into. A diverged episode keeps the samples before its failure, as a flight does; a
     NaN action ends it with the flight's ``command U<i> is NaN`` failure."""
+    from quadctl.env.levels import ACTION_CHANNELS
     from quadctl.env.task import TrackingTask
 
     task, flight = env.task, getattr(env.physics, "flight", None)
@@ -217,7 +218,7 @@ def record_episode(env: Any, policy: Callable[[Any], Any], *, name: str | None =
     level = getattr(task, "level", "wrench")
     own = tuple(getattr(policy, "signal_spec", ()) or ())
     signals_of = getattr(policy, "signals", None) if own else None
-    actions = tuple(Signal(f"action_{c}", None, None, unit) for c, unit in zip(*_ACTIONS[level])) if level != "wrench" else ()
+    actions = tuple(Signal(f"action_{c}", None, None, unit) for c, unit in zip(*ACTION_CHANNELS[level])) if level != "wrench" else ()
     spec, n = own + actions, task.steps
     signals = np.zeros((n, len(spec)))
     began, cpu_began = wallclock.perf_counter(), wallclock.process_time()
@@ -251,13 +252,6 @@ def record_episode(env: Any, policy: Callable[[Any], Any], *, name: str | None =
         "env": {"policy": label, "action": level, "return": total, "steps": m, "reward": dataclasses.asdict(task.reward), "preview": list(task.preview)},
     }
     return dataclasses.replace(flown, signals=signals[:m].copy(), signal_spec=spec, info=info)
-
-
-#: The action channels of each command level other than the wrench (quadctl.env.levels), and their units.
-_ACTIONS = {
-    "rates": (("U1", "p_d", "q_d", "r_d"), ("N", "rad/s", "rad/s", "rad/s")),
-    "attitude": (("U1", "phi_d", "theta_d", "psi_d"), ("N", "rad", "rad", "rad")),
-}
 
 
 __all__ = ["policy", "vector_policy", "random_policy", "record_episode", "ControllerPolicy", "RandomPolicy", "VectorPolicy"]

@@ -265,7 +265,6 @@ class TrackingTask(control.Task):
         self._code = 0
         self._reward = 0.0
         self.failure: dict | None = None
-        self.failed_in_physics = False
 
     # --- dm_control's Task --------------------------------------------------------------------------
     def initialize_episode(self, physics: QuadrotorPhysics) -> None:
@@ -274,7 +273,7 @@ class TrackingTask(control.Task):
         physics.begin()  # the flight's start: its pose, its stages, its tables
         self._k = 0
         self._prev[:] = 0.0
-        self.failure, self.failed_in_physics = None, False
+        self.failure = None
         self._observe(physics)
         if self._code:  # diverged at the start: a flight would keep no sample; the first step ends the episode
             self.failure = failure_dict(failure_of(self._code, 0.0, 0.0, self.limits.max_position_error, self.limits.max_tilt))
@@ -322,7 +321,7 @@ class TrackingTask(control.Task):
         if self.failure is not None:
             return 0.0
         if physics.failure is not None:
-            self.failure, self.failed_in_physics = failure_dict(physics.failure), True
+            self.failure = failure_dict(physics.failure)
             return 0.0
         if self._k >= self.steps:
             return 1.0
