@@ -145,7 +145,8 @@ def _sweep(names, scenario, loaded, ids, seed, p, fly_options, executor: Executo
             if todo:
                 executor.require_compiled(lambda: _compiled(names, job), "quadctl montecarlo")
                 for _, table in executor.batches(fly_key, todo, shared=job, pack=rows_table, lost=lost, meanwhile=_import_tables):
-                    record(table)
+                    with executor.stop.deferred():  # a batch written is a batch counted: a signal waits for both
+                        record(table)
         finally:
             bar.close()
         df = _final_table(batches, wanted)
