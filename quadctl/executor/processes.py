@@ -181,6 +181,7 @@ def stop_pool(workers: int) -> None:
     if found is None:
         return
     processes = list(getattr(found, "_processes", {}).values())  # CPython's executor keeps them here (3.8-3.13)
+    manager = getattr(found, "_executor_manager_thread", None)  # CPython 3.9-3.13; shutdown() forgets it
     for proc in processes:
         if proc.is_alive():
             proc.terminate()
@@ -193,7 +194,6 @@ def stop_pool(workers: int) -> None:
             proc.join(1.0)
     # The executor's manager thread closes its wake-up pipe as it ends; exiting while it still runs races
     # concurrent.futures' exit hook writing to that pipe ("Exception ignored ... Bad file descriptor").
-    manager = getattr(found, "_executor_manager_thread", None)  # CPython 3.9-3.13
     if manager is not None and manager.is_alive():
         manager.join(5.0)
     if manager is not None and manager.is_alive():  # still closing (a loaded machine): the exit hook leaves its pipe alone
